@@ -1,0 +1,42 @@
+"""Labeled slippery gridworlds: layouts, the MiniGrid env, wrappers, and the exact
+tabular model (:class:`TabularMDP`) compiled from any layout.
+
+Importing this package registers ``SlipperyDistShift1-v0``, ``SlipperyDistShift2-v0``
+and ``SlipperyDistShift3-v0`` with gymnasium.
+"""
+
+from envs.gridworld import SlipperyGridEnv
+from envs.layouts import DISTSHIFT1, DISTSHIFT2, DISTSHIFT3, LAYOUTS, Layout, LayoutError, get_layout, load_layout, parse_layout
+from envs.registration import ENV_IDS, env_kwargs, register_envs
+from envs.tabular import ACTION_NAMES, ModelError, TabularMDP, compact_features, compile_mdp
+from envs.vector import SB3TabularVecEnv, TabularSimulator, TabularVectorEnv
+from envs.wrappers import CompactObsWrapper, FixedHorizonWrapper, ImageObsWrapper, StateIndexWrapper
+
+register_envs()
+
+
+def resolve(env: str) -> dict:
+    """Constructor kwargs for a registered env id, a built-in layout name or a layout file."""
+    if env in ENV_IDS:
+        return env_kwargs(env)
+    return {"layout": get_layout(env), "slip": 0.05, "slip_forward": 0.0, "max_steps": 100}
+
+
+def make_mdp(env: str, **overrides) -> TabularMDP:
+    """The exact tabular model of an env id, a layout name or a layout file."""
+    kw = {**resolve(env), **overrides}
+    return compile_mdp(kw["layout"], kw["slip"], kw["slip_forward"], kw["max_steps"])
+
+
+def make_env(env: str, render_mode: str | None = None, **overrides) -> SlipperyGridEnv:
+    """The MiniGrid env (unwrapped) of an env id, a layout name or a layout file."""
+    return SlipperyGridEnv(**{**resolve(env), **overrides}, render_mode=render_mode)
+
+
+__all__ = [
+    "ACTION_NAMES", "CompactObsWrapper", "DISTSHIFT1", "DISTSHIFT2", "DISTSHIFT3", "ENV_IDS",
+    "FixedHorizonWrapper", "ImageObsWrapper", "LAYOUTS", "Layout", "LayoutError", "ModelError",
+    "SB3TabularVecEnv", "SlipperyGridEnv", "StateIndexWrapper", "TabularMDP", "TabularSimulator",
+    "TabularVectorEnv", "compact_features", "compile_mdp", "env_kwargs", "get_layout",
+    "load_layout", "make_env", "make_mdp", "resolve", "parse_layout", "register_envs",
+]

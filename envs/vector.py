@@ -1,0 +1,242 @@
+"""Fast vectorized envs that step many copies of a :class:`TabularMDP` in numpy.
+
+MiniGrid spends most of a step rendering the observation; these envs sample
+``s' ~ T[s, a, :]`` for all copies at once and never render, so PPO and GAIL can
+train on the exact model. One numpy core, :class:`TabularSimulator`, serves two
+adapters:
+
+* :class:`TabularVectorEnv`, gymnasium's ``VectorEnv`` API (same-step autoreset:
+  ``info["final_obs"]`` / ``info["_final_obs"]`` hold the last observation);
+* :class:`SB3TabularVecEnv`, stable-baselines3's ``VecEnv`` API
+  (``infos[i]["terminal_observation"]``), which PPO and imitation train on.
+
+Observations are ``"compact"`` (float32 ``[n, W + H + 4]``) or ``"index"``
+(int ``[n]``). Rewards, termination and truncation follow the MiniGrid env; with
+``fixed_horizon=True`` goal and lava are absorbing and every episode lasts
+exactly ``H`` steps, like :class:`envs.wrappers.FixedHorizonWrapper`.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+
+from envs.tabular import TabularMDP
+
+ObsMode = Literal["compact", "index"]
+
+
+class TabularSimulator:
+    """Steps ``n`` copies of an MDP. Arrays: ``s[n]`` states, ``t[n]`` steps taken.
+
+    Args:
+        mdp: the model.
+        n: number of copies.
+        fixed_horizon: goal/lava absorbing and episodes of exactly ``H`` steps.
+        random_start: start each episode in a uniformly random non-terminal state
+            (for training) instead of the model's initial distribution.
+        seed: seeds the numpy generator.
+    """
+
+    def __init__(
+        self,
+        mdp: TabularMDP,
+        n: int,
+        fixed_horizon: bool = False,
+        random_start: bool = False,
+        seed: int | None = None,
+    ) -> None:
+        self.mdp, self.n = mdp, int(n)
+        self.fixed_horizon, self.random_start = bool(fixed_horizon), bool(random_start)
+        self.rng = np.random.default_rng(seed)
+        T = mdp.T
+        nnz = np.diff(T.indptr)
+        K = int(nnz.max())
+        rows = np.repeat(np.arange(T.shape[0]), nnz)
+        pos = np.arange(T.nnz) - T.indptr[rows]
+        # Padded [S*A, K] tables of successors and cumulative probabilities. From
+        # each row's last real entry on, the cumulative value is 2, so rounding in
+        # the sum can never select a padded slot.
+        self._next = np.zeros((T.shape[0], K), dtype=np.int64)
+        self._next[rows, pos] = T.indices
+        probs = np.zeros((T.shape[0], K))
+        probs[rows, pos] = T.data
+        self._cum = np.cumsum(probs, axis=1)
+        self._cum[np.arange(K)[None, :] >= (nnz - 1)[:, None]] = 2.0
+        self._nonterminal = np.flatnonzero(~mdp.terminal)
+        self._init_cum = np.cumsum(mdp.init)
+        self.s = np.zeros(self.n, dtype=np.int64)
+        self.t = np.zeros(self.n, dtype=np.int64)
+
+    def seed(self, seed: int | None) -> None:
+        self.rng = np.random.default_rng(seed)
+
+    def sample_starts(self, k: int) -> np.ndarray:
+        if self.random_start:
+            return self._nonterminal[self.rng.integers(len(self._nonterminal), size=k)]
+        return np.minimum(np.searchsorted(self._init_cum, self.rng.random(k), side="right"), self.mdp.n_states - 1)
+
+    def reset(self, mask: np.ndarray | None = None) -> None:
+        if mask is None:
+            mask = np.ones(self.n, dtype=bool)
+        k = int(mask.sum())
+        if k:
+            self.s[mask] = self.sample_starts(k)
+            self.t[mask] = 0
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Advance every copy; returns ``(s_next, reward, terminated, truncated)``, each ``[n]``.
+
+        Does not reset: call :meth:`reset` with the done mask.
+        """
+        a = np.asarray(actions, dtype=np.int64).reshape(self.n)
+        rows = self.s * self.mdp.n_actions + a
+        u = self.rng.random(self.n)
+        k = (u[:, None] >= self._cum[rows]).sum(axis=1)
+        s2 = self._next[rows, k]
+        self.t += 1
+        was_terminal = self.mdp.terminal[self.s]
+        reward = np.where(was_terminal, 0.0, self.mdp.R[s2] * self.mdp.step_reward(self.t))
+        terminated = np.zeros(self.n, dtype=bool) if self.fixed_horizon else self.mdp.terminal[s2].copy()
+        truncated = self.t >= self.mdp.horizon
+        self.s = s2
+        return s2, reward.astype(np.float32), terminated, truncated
+
+
+def _obs_space(mdp: TabularMDP, mode: ObsMode) -> gym.Space:
+    if mode == "compact":
+        return gym.spaces.Box(0.0, 1.0, shape=(mdp.features.shape[1],), dtype=np.float32)
+    if mode == "index":
+        return gym.spaces.Discrete(mdp.n_states)
+    raise ValueError(f"obs mode must be 'compact' or 'index', got {mode!r}")
+
+
+def _obs(mdp: TabularMDP, mode: ObsMode, s: np.ndarray) -> np.ndarray:
+    return mdp.features[s] if mode == "compact" else s.copy()
+
+
+class TabularVectorEnv(VectorEnv):
+    """gymnasium ``VectorEnv`` over a :class:`TabularSimulator` (same-step autoreset).
+
+    ``info["label"]`` is an ``[n]`` array of label names of the states reached.
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP}
+
+    def __init__(
+        self,
+        mdp: TabularMDP,
+        num_envs: int = 8,
+        obs: ObsMode = "compact",
+        fixed_horizon: bool = False,
+        random_start: bool = False,
+        seed: int | None = None,
+    ) -> None:
+        self.mdp, self.obs_mode = mdp, obs
+        self.sim = TabularSimulator(mdp, num_envs, fixed_horizon, random_start, seed)
+        self.num_envs = int(num_envs)
+        self.single_observation_space = _obs_space(mdp, obs)
+        self.single_action_space = gym.spaces.Discrete(mdp.n_actions)
+        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = gym.vector.utils.batch_space(self.single_action_space, self.num_envs)
+        self._labels = np.array(mdp.labels, dtype=object)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if seed is not None:
+            self.sim.seed(seed)
+        self.sim.reset()
+        return _obs(self.mdp, self.obs_mode, self.sim.s), {"label": self._labels[self.mdp.label_of[self.sim.s]]}
+
+    def step(self, actions):
+        s2, r, term, trunc = self.sim.step(actions)
+        info: dict[str, Any] = {"label": self._labels[self.mdp.label_of[s2]]}
+        done = term | trunc
+        if done.any():
+            final = np.empty(self.num_envs, dtype=object)
+            for i in np.flatnonzero(done):
+                final[i] = _obs(self.mdp, self.obs_mode, s2[i : i + 1])[0]
+            info["final_obs"], info["_final_obs"] = final, done.copy()
+            self.sim.reset(done)
+        return _obs(self.mdp, self.obs_mode, self.sim.s), r, term, trunc, info
+
+
+def _sb3_vecenv_base():
+    from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+
+    return VecEnv
+
+
+class SB3TabularVecEnv(_sb3_vecenv_base()):  # type: ignore[misc]
+    """stable-baselines3 ``VecEnv`` over a :class:`TabularSimulator`.
+
+    ``infos[i]`` holds ``label`` and, at the end of an episode,
+    ``terminal_observation`` and ``TimeLimit.truncated``, as SB3 and imitation expect.
+    """
+
+    def __init__(
+        self,
+        mdp: TabularMDP,
+        num_envs: int = 8,
+        obs: ObsMode = "compact",
+        fixed_horizon: bool = False,
+        random_start: bool = False,
+        seed: int | None = None,
+    ) -> None:
+        self.mdp, self.obs_mode = mdp, obs
+        self.sim = TabularSimulator(mdp, num_envs, fixed_horizon, random_start, seed)
+        super().__init__(num_envs, _obs_space(mdp, obs), gym.spaces.Discrete(mdp.n_actions))
+        self._actions: np.ndarray | None = None
+        self._seed = seed
+
+    def reset(self):
+        if self._seed is not None:
+            self.sim.seed(self._seed)
+            self._seed = None
+        self.sim.reset()
+        self.reset_infos = [{"label": self.mdp.labels[self.mdp.label_of[s]]} for s in self.sim.s]
+        return _obs(self.mdp, self.obs_mode, self.sim.s)
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions)
+
+    def step_wait(self):
+        s2, r, term, trunc = self.sim.step(self._actions)
+        labels = self.mdp.label_of[s2]
+        infos: list[dict[str, Any]] = [{"label": self.mdp.labels[li]} for li in labels]
+        done = term | trunc
+        if done.any():
+            last = _obs(self.mdp, self.obs_mode, s2)
+            for i in np.flatnonzero(done):
+                infos[i]["terminal_observation"] = last[i]
+                infos[i]["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
+            self.sim.reset(done)
+        return _obs(self.mdp, self.obs_mode, self.sim.s), r, done, infos
+
+    def seed(self, seed: int | None = None):
+        self.sim.seed(seed)
+        return [seed] * self.num_envs
+
+    def close(self) -> None:
+        pass
+
+    def get_attr(self, attr_name: str, indices=None):
+        return [getattr(self, attr_name)] * len(self._get_indices(indices))
+
+    def set_attr(self, attr_name: str, value, indices=None) -> None:
+        setattr(self, attr_name, value)
+
+    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs):
+        return [getattr(self, method_name)(*method_args, **method_kwargs) for _ in self._get_indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class, indices=None):
+        return [False] * len(self._get_indices(indices))
+
+    def _get_indices(self, indices):
+        if indices is None:
+            return range(self.num_envs)
+        if isinstance(indices, int):
+            return [indices]
+        return indices

@@ -1,0 +1,92 @@
+"""Observation wrappers and the fixed-horizon wrapper for :class:`SlipperyGridEnv`.
+
+* :class:`CompactObsWrapper`: ``Box`` float32 ``[W + H + 4]``, one-hot x, y and dir.
+* :class:`StateIndexWrapper`: ``Discrete(S)``, the state index of the tabular model.
+* :class:`ImageObsWrapper`: MiniGrid's own partial-view image ``[7, 7, 3]`` uint8.
+* :class:`FixedHorizonWrapper`: goal and lava become absorbing, and every episode
+  lasts exactly ``max_steps``. ``imitation`` needs this: if episodes end at the
+  goal, GAIL's always-positive reward teaches the learner to avoid the goal.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from minigrid.wrappers import ImgObsWrapper
+
+from envs.tabular import compact_features
+
+
+def _base(env: gym.Env):
+    return env.unwrapped
+
+
+class CompactObsWrapper(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
+    """One-hot x, y and direction, concatenated: float32 ``[W + H + 4]``."""
+
+    def __init__(self, env: gym.Env) -> None:
+        gym.utils.RecordConstructorArgs.__init__(self)
+        super().__init__(env)
+        b = _base(env)
+        self._features = compact_features(b.mdp.states, b.width, b.height)
+        self.observation_space = gym.spaces.Box(0.0, 1.0, shape=(self._features.shape[1],), dtype=np.float32)
+
+    def observation(self, observation):
+        return self._features[_base(self.env).state_index].copy()
+
+
+class StateIndexWrapper(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
+    """The tabular model's state index, ``Discrete(S)``."""
+
+    def __init__(self, env: gym.Env) -> None:
+        gym.utils.RecordConstructorArgs.__init__(self)
+        super().__init__(env)
+        self.observation_space = gym.spaces.Discrete(_base(env).mdp.n_states)
+
+    def observation(self, observation):
+        return _base(self.env).state_index
+
+
+class ImageObsWrapper(ImgObsWrapper, gym.utils.RecordConstructorArgs):
+    """MiniGrid's own image observation (the agent's partial view)."""
+
+    def __init__(self, env: gym.Env) -> None:
+        gym.utils.RecordConstructorArgs.__init__(self)
+        super().__init__(env)
+
+
+class FixedHorizonWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
+    """Make goal and lava absorbing and run every episode for exactly ``max_steps``.
+
+    After the inner env terminates at step ``t < H``, further steps repeat the
+    terminal observation with reward 0, ``terminated=False``, and
+    ``info["absorbed"] = True``; step ``H`` returns ``truncated=True``. The reward
+    for entering the goal is unchanged.
+    """
+
+    def __init__(self, env: gym.Env, max_steps: int | None = None) -> None:
+        gym.utils.RecordConstructorArgs.__init__(self, max_steps=max_steps)
+        super().__init__(env)
+        self.max_steps = int(max_steps if max_steps is not None else _base(env).max_steps)
+        self._t = 0
+        self._absorbed: tuple[Any, dict] | None = None
+
+    def reset(self, **kwargs):
+        self._t = 0
+        self._absorbed = None
+        obs, info = self.env.reset(**kwargs)
+        return obs, dict(info, absorbed=False)
+
+    def step(self, action):
+        self._t += 1
+        truncated = self._t >= self.max_steps
+        if self._absorbed is not None:
+            obs, info = self._absorbed
+            return obs, 0.0, False, truncated, dict(info)
+        obs, reward, terminated, trunc_inner, info = self.env.step(action)
+        info = dict(info, absorbed=bool(terminated))
+        if terminated:
+            self._absorbed = (obs, info)
+        return obs, reward, False, truncated or trunc_inner, info

@@ -1,0 +1,119 @@
+"""The ``lfd`` command line: a thin typer layer over the library.
+
+Every command that reports numbers takes ``--json``; every command that draws
+random numbers takes ``--seed``.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import sys
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, help="LfD and formal-synthesis workbench.")
+env_app = typer.Typer(no_args_is_help=True, help="Inspect the gridworlds.")
+app.add_typer(env_app, name="env")
+
+
+class CLIError(Exception):
+    """An error to print as one line, with exit code 2."""
+
+
+def fail(msg: str) -> None:
+    typer.secho(f"error: {msg}", err=True, fg=typer.colors.RED)
+    raise typer.Exit(2)
+
+
+def emit_json(obj) -> None:
+    typer.echo(json.dumps(obj, indent=2))
+
+
+def _mdp(env_id: str):
+    import envs
+
+    try:
+        return envs.make_mdp(env_id)
+    except (KeyError, envs.LayoutError, envs.ModelError) as e:
+        fail(str(e).strip("'\""))
+
+
+def env_summary(env_id: str) -> dict:
+    mdp = _mdp(env_id)
+    import envs
+
+    kw = envs.resolve(env_id)
+    return {
+        "env_id": env_id,
+        "layout": mdp.name,
+        "width": mdp.width,
+        "height": mdp.height,
+        "n_states": mdp.n_states,
+        "n_actions": mdp.n_actions,
+        "actions": list(envs.ACTION_NAMES),
+        "labels": list(mdp.labels),
+        "horizon": mdp.horizon,
+        "slip": kw["slip"],
+        "slip_forward": kw["slip_forward"],
+        "n_transitions": int(mdp.T.nnz),
+        "optimal_value": mdp.optimal_value,
+    }
+
+
+@env_app.command("info")
+def env_info(env_id: str = typer.Argument(..., help="e.g. SlipperyDistShift1-v0"), json_: bool = typer.Option(False, "--json", help="print JSON")) -> None:
+    """Size, labels, horizon and the exact optimal value of an env."""
+    info = env_summary(env_id)
+    if json_:
+        emit_json(info)
+        return
+    for k, v in info.items():
+        typer.echo(f"{k:>14}: {v}")
+
+
+@env_app.command("show")
+def env_show(
+    env_id: str = typer.Argument(...),
+    png: Optional[Path] = typer.Option(None, "--png", help="also write a picture (MiniGrid's rendering)"),
+) -> None:
+    """Draw the layout (ASCII; ``--png`` for a picture)."""
+    mdp = _mdp(env_id)
+    typer.echo(mdp.layout.to_ascii())
+    typer.echo("# wall  . floor  G goal  L lava  >v<^ agent  a-z waypoint")
+    if png is not None:
+        from lfd.render import render_layout_png
+
+        render_layout_png(env_id, png)
+        typer.echo(f"wrote {png}")
+
+
+@app.command("demo")
+def demo(seed: int = typer.Option(0, "--seed"), json_: bool = typer.Option(False, "--json")) -> None:
+    """The main job: the environments and their optimal values."""
+    rows = [env_summary(e) for e in ("SlipperyDistShift1-v0", "SlipperyDistShift2-v0", "SlipperyDistShift3-v0")]
+    if json_:
+        emit_json(rows)
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    mdp = _mdp("SlipperyDistShift1-v0")
+    typer.echo(mdp.layout.to_ascii())
+    t = Table(title="Labeled slippery gridworlds (exact tabular model)")
+    for col in ("env_id", "n_states", "n_actions", "labels", "horizon", "slip", "optimal_value"):
+        t.add_column(col)
+    for r in rows:
+        t.add_row(r["env_id"], str(r["n_states"]), str(r["n_actions"]), " ".join(r["labels"]), str(r["horizon"]), str(r["slip"]), f"{r['optimal_value']:.4f}")
+    Console().print(t)
+
+
+def main() -> None:
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    app()
+
+
+if __name__ == "__main__":
+    main()

@@ -18,6 +18,10 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, help="LfD and form
 env_app = typer.Typer(no_args_is_help=True, help="Inspect the gridworlds.")
 app.add_typer(env_app, name="env")
 
+from lfd.cli_spec import spec_app  # noqa: E402
+
+app.add_typer(spec_app, name="spec")
+
 
 class CLIError(Exception):
     """An error to print as one line, with exit code 2."""

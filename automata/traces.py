@@ -1,0 +1,171 @@
+"""Label traces and their file formats.
+
+**The trace convention** (used everywhere in the workbench). The trace of an
+episode is the sequence of cell labels ``L(s0) L(s1) ... L(s_T)``:
+
+* the first symbol is the label of the start cell (``empty`` on DistShift);
+* one symbol follows per step, the label of the cell reached;
+* the trace ends at the step where the episode ended: on entering a terminal
+  cell (``atGoal`` or ``lava``, which is then the last symbol), or at the time
+  limit. Absorbing repeats of a fixed-horizon wrapper are not part of it.
+
+The end of a trace is not a symbol in any file: in a :class:`~automata.pdfa.PDFA`
+it is the stop probability ``F(q)``. (For aalpy, which has no stop probability,
+:mod:`automata.learn` appends the reserved symbol ``<stop>``.) Symbols are
+non-empty strings without white space; ``<init>`` and ``<stop>`` are reserved.
+
+**Formats** (:class:`TraceFormat`):
+
+* ``jsonl``: one JSON list of strings per line, e.g. ``["empty", "empty", "atGoal"]``.
+* ``abbadingo``: a header ``N alphabet_size``, then one line per trace,
+  ``label length s1 s2 ...`` (the label is read and ignored; we write ``1``).
+* ``text``: one trace per line, symbols separated by spaces.
+
+Readers stream (:func:`iter_traces` holds one line at a time) and raise
+:class:`TraceFileError` naming the file, the line and the reason.
+"""
+
+from __future__ import annotations
+
+import json
+from enum import Enum
+from pathlib import Path
+from typing import Iterable, Iterator, Sequence
+
+from automata.atomic import atomic_path
+
+Trace = list[str]
+RESERVED = ("<init>", "<stop>")
+
+
+class TraceFormat(str, Enum):
+    jsonl = "jsonl"
+    abbadingo = "abbadingo"
+    text = "text"
+
+
+class TraceFileError(ValueError):
+    """A malformed trace file: ``"{file}:{line}: {reason}"``."""
+
+    def __init__(self, path: str | Path, line: int | None, reason: str) -> None:
+        self.path, self.line, self.reason = str(path), line, reason
+        where = f"{path}:{line}" if line is not None else str(path)
+        super().__init__(f"{where}: {reason}")
+
+
+def guess_format(path: str | Path) -> TraceFormat:
+    """The format from the file's suffix: ``.jsonl``/``.json``, ``.abbadingo``/``.abb``/``.dat``, else text."""
+    suf = Path(path).suffix.lower()
+    if suf in (".jsonl", ".json", ".ndjson"):
+        return TraceFormat.jsonl
+    if suf in (".abbadingo", ".abb", ".dat"):
+        return TraceFormat.abbadingo
+    return TraceFormat.text
+
+
+def _check_symbols(path, lineno: int, syms: Sequence) -> None:
+    for s in syms:
+        if not isinstance(s, str) or not s or any(c.isspace() for c in s):
+            raise TraceFileError(path, lineno, f"symbol {s!r} is not a non-empty string without white space")
+        if s in RESERVED:
+            raise TraceFileError(path, lineno, f"symbol {s!r} is reserved")
+
+
+def iter_traces(path: str | Path, fmt: TraceFormat | str | None = None) -> Iterator[Trace]:
+    """Stream the traces of a file, one at a time (see the module docstring)."""
+    p = Path(path)
+    fmt = TraceFormat(fmt) if fmt is not None else guess_format(p)
+    try:
+        fh = open(p, encoding="utf-8")
+    except OSError as e:
+        raise TraceFileError(p, None, f"cannot open: {e.strerror}") from None
+    with fh:
+        if fmt is TraceFormat.abbadingo:
+            yield from _iter_abbadingo(p, fh)
+            return
+        n = 0
+        for lineno, raw in enumerate(fh, start=1):
+            line = raw.strip()
+            if not line:
+                raise TraceFileError(p, lineno, "empty line where a trace is required")
+            if fmt is TraceFormat.jsonl:
+                try:
+                    tr = json.loads(line)
+                except json.JSONDecodeError as e:
+                    raise TraceFileError(p, lineno, f"not valid JSON ({e.msg} at column {e.colno})") from None
+                if not isinstance(tr, list):
+                    raise TraceFileError(p, lineno, f"expected a JSON list of symbols, got {type(tr).__name__}")
+            else:
+                tr = line.split()
+            _check_symbols(p, lineno, tr)
+            n += 1
+            yield tr
+        if n == 0:
+            raise TraceFileError(p, None, "no traces (the file is empty)")
+
+
+def _iter_abbadingo(p: Path, fh) -> Iterator[Trace]:
+    header = fh.readline()
+    if not header.strip():
+        raise TraceFileError(p, 1, "missing header 'N alphabet_size'" if header == "" else "empty line where the header 'N alphabet_size' is required")
+    parts = header.split()
+    try:
+        n_expected, alpha = int(parts[0]), int(parts[1])
+        if len(parts) != 2 or n_expected < 0 or alpha < 0:
+            raise ValueError
+    except (ValueError, IndexError):
+        raise TraceFileError(p, 1, f"header must be 'N alphabet_size', got {header.strip()!r}") from None
+    seen: set[str] = set()
+    n = 0
+    for lineno, raw in enumerate(fh, start=2):
+        line = raw.strip()
+        if not line:
+            raise TraceFileError(p, lineno, "empty line where a trace is required")
+        parts = line.split()
+        if len(parts) < 2:
+            raise TraceFileError(p, lineno, "expected 'label length s1 s2 ...'")
+        try:
+            length = int(parts[1])
+        except ValueError:
+            raise TraceFileError(p, lineno, f"length field {parts[1]!r} is not an integer") from None
+        syms = parts[2:]
+        if length != len(syms):
+            raise TraceFileError(p, lineno, f"length field says {length} but the line has {len(syms)} symbols")
+        _check_symbols(p, lineno, syms)
+        seen.update(syms)
+        if len(seen) > alpha:
+            raise TraceFileError(p, lineno, f"more than alphabet_size={alpha} distinct symbols")
+        n += 1
+        yield syms
+    if n != n_expected:
+        raise TraceFileError(p, 1, f"header says {n_expected} traces but the file has {n}")
+    if n == 0:
+        raise TraceFileError(p, None, "no traces (the file is empty)")
+
+
+def read_traces(path: str | Path, fmt: TraceFormat | str | None = None) -> list[Trace]:
+    """All traces of a file as a list (see :func:`iter_traces`)."""
+    return list(iter_traces(path, fmt))
+
+
+def write_traces(path: str | Path, traces: Iterable[Sequence[str]], fmt: TraceFormat | str | None = None) -> None:
+    """Write traces atomically (temporary file, then rename)."""
+    p = Path(path)
+    fmt = TraceFormat(fmt) if fmt is not None else guess_format(p)
+    traces = [list(t) for t in traces]
+    for i, t in enumerate(traces):
+        _check_symbols(p, i + 1, t)
+        if fmt is TraceFormat.text and not t:
+            raise TraceFileError(p, i + 1, "the text format cannot hold an empty trace")
+    with atomic_path(p) as tmp, open(tmp, "w", encoding="utf-8") as fh:
+        if fmt is TraceFormat.jsonl:
+            for t in traces:
+                fh.write(json.dumps(t) + "\n")
+        elif fmt is TraceFormat.abbadingo:
+            alphabet = {s for t in traces for s in t}
+            fh.write(f"{len(traces)} {len(alphabet)}\n")
+            for t in traces:
+                fh.write(" ".join(["1", str(len(t)), *t]) + "\n")
+        else:
+            for t in traces:
+                fh.write(" ".join(t) + "\n")

@@ -187,6 +187,7 @@ class SB3TabularVecEnv(_sb3_vecenv_base()):  # type: ignore[misc]
     ) -> None:
         self.mdp, self.obs_mode = mdp, obs
         self.sim = TabularSimulator(mdp, num_envs, fixed_horizon, random_start, seed)
+        self.render_mode = None
         super().__init__(num_envs, _obs_space(mdp, obs), gym.spaces.Discrete(mdp.n_actions))
         self._actions: np.ndarray | None = None
         self._seed = seed

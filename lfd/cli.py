@@ -22,6 +22,11 @@ from lfd.cli_spec import spec_app  # noqa: E402
 
 app.add_typer(spec_app, name="spec")
 
+from lfd.cli_expert import demos_app, expert_app  # noqa: E402
+
+app.add_typer(expert_app, name="expert")
+app.add_typer(demos_app, name="demos")
+
 
 class CLIError(Exception):
     """An error to print as one line, with exit code 2."""

@@ -16,3 +16,12 @@ def mdp1():
 @pytest.fixture(scope="session")
 def mdp2():
     return envs.make_mdp("SlipperyDistShift2-v0")
+
+
+@pytest.fixture(scope="session")
+def oracle_demos(mdp1):
+    """100 demonstrations of the exact optimal policy on SlipperyDistShift1-v0."""
+    from lfd.demos import record_demos
+    from lfd.policies import oracle_policy
+
+    return record_demos(oracle_policy(mdp1), "SlipperyDistShift1-v0", n=100, seed=0)

@@ -78,3 +78,16 @@ def test_learning_is_deterministic():
 def test_alphabet_check():
     with pytest.raises(ValueError, match="outside the given alphabet"):
         learn_pdfa([["a", "b"]], alphabet=["a"])
+
+
+def test_learning_on_expert_demonstrations(oracle_demos):
+    """The PDFA from 100 expert traces rules out lava and accepts every demonstration."""
+    import itertools
+
+    A = learn_pdfa(oracle_demos.traces, eps=0.05, alphabet=("empty", "atGoal", "lava"))
+    assert np.isfinite(A.log_prob(oracle_demos.traces)).all()
+    lava = A.alphabet.index("lava")
+    assert (A.P[:, lava] == 0).all()  # no state ever emits lava
+    probe = [["empty"] * k + ["lava"] for k in range(1, 30)] + [["empty", "lava", "atGoal"]]
+    assert np.isneginf(A.log_prob(probe)).all()
+    assert A.prob(["empty"] * 5 + ["lava"]) == 0.0

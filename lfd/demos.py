@@ -1,0 +1,182 @@
+"""Expert demonstrations: recording, the three file formats, and loading.
+
+A demonstrations directory holds:
+
+* ``trajectories/``: imitation's trajectory format (a HuggingFace dataset, read
+  with ``imitation.data.serialize.load``). ``obs`` are the compact observations
+  ``[T+1, W+H+4]``, ``acts`` ``[T]``, ``rews`` ``[T]``, and ``infos[t]`` holds
+  the ``state`` index and ``label`` reached at step ``t+1``.
+* ``traces.jsonl`` and ``traces.abbadingo``: the label traces, following the
+  convention of :mod:`automata.traces` (the start cell's label first, the label
+  of the last cell reached last).
+* ``meta.json``: env id, number of demonstrations, seed, policy, and the
+  ``states`` / ``labels`` of every trajectory (for MCE-IRL and for checks).
+
+The whole directory is written into a temporary folder and renamed into place.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Optional
+
+import numpy as np
+
+import envs
+from automata import TraceFormat, write_traces
+from automata.atomic import write_json_atomic
+from envs import CompactObsWrapper
+
+META, TRAJ_DIR, JSONL, ABBADINGO = "meta.json", "trajectories", "traces.jsonl", "traces.abbadingo"
+
+
+class DemosError(ValueError):
+    """A missing, empty, corrupt or mismatched demonstrations directory."""
+
+
+@dataclass
+class Demos:
+    """``n`` recorded episodes. ``states[i]`` ``[T_i+1]``, ``actions[i]`` ``[T_i]``,
+    ``rewards[i]`` ``[T_i]``, ``labels[i]`` ``T_i + 1`` label names."""
+
+    env_id: str
+    states: list[np.ndarray]
+    actions: list[np.ndarray]
+    rewards: list[np.ndarray]
+    labels: list[list[str]]
+    meta: dict = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.states)
+
+    @property
+    def traces(self) -> list[list[str]]:
+        return self.labels
+
+    def subset(self, k: int) -> "Demos":
+        """The first ``k`` demonstrations."""
+        if not 1 <= k <= len(self):
+            raise DemosError(f"asked for {k} demonstrations, have {len(self)}")
+        return Demos(self.env_id, self.states[:k], self.actions[:k], self.rewards[:k], self.labels[:k], dict(self.meta, n=k))
+
+    def to_imitation(self, mdp=None, fixed_horizon: bool = False, obs: str = "compact"):
+        """imitation ``TrajectoryWithRew`` list.
+
+        ``obs="compact"`` gives one-hot features, ``"index"`` state indices. With
+        ``fixed_horizon=True`` every trajectory is padded to ``H`` steps by
+        repeating its absorbing last state (action 0, reward 0), as imitation
+        needs when the learner runs under :class:`envs.FixedHorizonWrapper`.
+        """
+        from imitation.data.types import TrajectoryWithRew
+
+        mdp = mdp or envs.make_mdp(self.env_id)
+        out = []
+        for s, a, r, lab in zip(self.states, self.actions, self.rewards, self.labels):
+            s, a, r = np.asarray(s), np.asarray(a), np.asarray(r, dtype=np.float32)
+            if fixed_horizon and len(a) < mdp.horizon:
+                pad = mdp.horizon - len(a)
+                s = np.concatenate([s, np.repeat(s[-1:], pad)])
+                a = np.concatenate([a, np.zeros(pad, dtype=a.dtype)])
+                r = np.concatenate([r, np.zeros(pad, dtype=np.float32)])
+            o = mdp.features[s] if obs == "compact" else s.copy()
+            infos = np.array([{"state": int(x), "label": mdp.labels[mdp.label_of[x]]} for x in s[1:]], dtype=object)
+            out.append(TrajectoryWithRew(obs=o, acts=a, infos=infos, terminal=True, rews=r))
+        return out
+
+
+def record_demos(
+    policy,
+    env_id: str,
+    n: int = 100,
+    seed: int = 0,
+    progress: Optional[Callable[[int], None]] = None,
+) -> Demos:
+    """Roll out ``policy`` (see :mod:`lfd.policies`) for ``n`` episodes from the fixed start
+    in the MiniGrid env; episode ``i`` is seeded ``seed + i``."""
+    env = CompactObsWrapper(envs.make_env(env_id))
+    S, A, R, L = [], [], [], []
+    for i in range(n):
+        obs, info = env.reset(seed=seed + i)
+        policy.reset(seed + i)
+        states, acts, rews, labels = [info["state"]], [], [], [info["label"]]
+        t, done = 0, False
+        while not done:
+            a = policy.act(obs, info, t)
+            obs, r, term, trunc, info = env.step(a)
+            states.append(info["state"])
+            acts.append(a)
+            rews.append(r)
+            labels.append(info["label"])
+            t, done = t + 1, term or trunc
+        S.append(np.array(states, dtype=np.int64))
+        A.append(np.array(acts, dtype=np.int64))
+        R.append(np.array(rews, dtype=np.float32))
+        L.append(labels)
+        if progress is not None:
+            progress(i + 1)
+    meta = {"env_id": env_id, "n": n, "seed": seed, "policy": getattr(policy, "name", type(policy).__name__)}
+    return Demos(env_id, S, A, R, L, meta)
+
+
+def save_demos(demos: Demos, out_dir: str | Path) -> Path:
+    """Write the three formats and ``meta.json`` (see the module docstring), atomically."""
+    from imitation.data import serialize
+
+    out = Path(out_dir)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        serialize.save(tmp / TRAJ_DIR, demos.to_imitation())
+        write_traces(tmp / JSONL, demos.labels, TraceFormat.jsonl)
+        write_traces(tmp / ABBADINGO, demos.labels, TraceFormat.abbadingo)
+        meta = dict(demos.meta, env_id=demos.env_id, n=len(demos), format_version=1)
+        meta["states"] = [s.tolist() for s in demos.states]
+        meta["actions"] = [a.tolist() for a in demos.actions]
+        meta["rewards"] = [r.tolist() for r in demos.rewards]
+        meta["labels"] = demos.labels
+        write_json_atomic(tmp / META, meta)
+        if out.exists():
+            old = out.with_name(f".{out.name}.old")
+            shutil.rmtree(old, ignore_errors=True)
+            os.replace(out, old)
+            os.replace(tmp, out)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out
+
+
+def load_demos(demos_dir: str | Path, env_id: str | None = None) -> Demos:
+    """Read a demonstrations directory; check it exists, is non-empty and (if given)
+    was recorded on ``env_id``. Raises :class:`DemosError` otherwise."""
+    d = Path(demos_dir)
+    if not d.is_dir():
+        raise DemosError(f"{d}: no such demonstrations directory")
+    mp = d / META
+    if not mp.exists():
+        raise DemosError(f"{d}: not a demonstrations directory (no {META}); record one with `lfd demos record`")
+    try:
+        meta = json.loads(mp.read_text())
+        states = [np.asarray(s, dtype=np.int64) for s in meta.pop("states")]
+        actions = [np.asarray(a, dtype=np.int64) for a in meta.pop("actions")]
+        rewards = [np.asarray(r, dtype=np.float32) for r in meta.pop("rewards")]
+        labels = meta.pop("labels")
+        rec_env = meta["env_id"]
+    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as e:
+        raise DemosError(f"{mp}: corrupt ({type(e).__name__}: {e})") from None
+    if not states:
+        raise DemosError(f"{d}: holds no demonstrations")
+    if env_id is not None and rec_env != env_id:
+        raise DemosError(f"{d}: recorded on {rec_env}, not {env_id}")
+    for i, (s, a, lab) in enumerate(zip(states, actions, labels)):
+        if len(s) != len(a) + 1 or len(lab) != len(s):
+            raise DemosError(f"{mp}: trajectory {i} has inconsistent lengths")
+    return Demos(rec_env, states, actions, rewards, labels, meta)

@@ -1,0 +1,92 @@
+"""One evaluation function for every policy: Monte Carlo in the MiniGrid env, plus
+the exact value where the policy is tabular."""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import asdict, dataclass
+from typing import Callable, Optional
+
+import numpy as np
+
+import envs
+from envs import CompactObsWrapper
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class EvalResult:
+    """Monte Carlo statistics over ``episodes`` episodes.
+
+    ``mean_return`` and ``return_se`` (standard error) are of MiniGrid's episode
+    return; ``success_rate`` the fraction ending at the goal, ``lava_rate`` in
+    lava; ``mean_steps`` the mean episode length; ``exact_value`` the policy's
+    exact expected return where it has one (else None), ``optimal_value`` the
+    env's optimum.
+    """
+
+    policy: str
+    env: str
+    episodes: int
+    seed: int
+    mean_return: float
+    return_se: float
+    success_rate: float
+    lava_rate: float
+    mean_steps: float
+    exact_value: Optional[float]
+    optimal_value: float
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def evaluate(
+    policy,
+    env: str,
+    episodes: int = 500,
+    seed: int = 0,
+    progress: Optional[Callable[[int], None]] = None,
+) -> EvalResult:
+    """Run ``policy`` for ``episodes`` episodes in the MiniGrid env ``env`` (an env id
+    or a layout); episode ``i`` is seeded ``seed + i``.
+
+    ``progress(k)`` is called after each episode, for progress bars.
+    """
+    genv = CompactObsWrapper(envs.make_env(env))
+    mdp = genv.unwrapped.mdp
+    rets = np.zeros(episodes)
+    steps = np.zeros(episodes, dtype=np.int64)
+    goal = np.zeros(episodes, dtype=bool)
+    lava = np.zeros(episodes, dtype=bool)
+    for i in range(episodes):
+        obs, info = genv.reset(seed=seed + i)
+        policy.reset(seed + i)
+        t, done = 0, False
+        while not done:
+            obs, r, term, trunc, info = genv.step(policy.act(obs, info, t))
+            rets[i] += r
+            t += 1
+            done = term or trunc
+        steps[i] = t
+        goal[i] = info["label"] == "atGoal"
+        lava[i] = info["label"] == "lava"
+        if progress is not None:
+            progress(i + 1)
+    exact = policy.exact_value(mdp) if hasattr(policy, "exact_value") else None
+    res = EvalResult(
+        policy=getattr(policy, "name", type(policy).__name__),
+        env=str(env),
+        episodes=episodes,
+        seed=seed,
+        mean_return=float(rets.mean()),
+        return_se=float(rets.std(ddof=1) / np.sqrt(episodes)) if episodes > 1 else 0.0,
+        success_rate=float(goal.mean()),
+        lava_rate=float(lava.mean()),
+        mean_steps=float(steps.mean()),
+        exact_value=None if exact is None else float(exact),
+        optimal_value=mdp.optimal_value,
+    )
+    log.info("evaluated %s on %s: return %.4f +- %.4f", res.policy, env, res.mean_return, res.return_se)
+    return res

@@ -1,0 +1,91 @@
+"""Policy adapters: one small interface for every kind of policy the workbench runs.
+
+A policy is anything with ``reset(seed)`` and ``act(obs, info, t) -> int``, where
+``obs`` is the compact observation (one-hot x, y, dir), ``info`` is the env's
+info dict (``info["state"]``, ``info["label"]``) and ``t`` the number of steps
+taken so far. A policy may also offer ``exact_value(mdp)``, its exact expected
+return on a :class:`~envs.TabularMDP`, or None where it has none.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from envs import TabularMDP
+
+
+@runtime_checkable
+class Policy(Protocol):
+    name: str
+
+    def reset(self, seed: int | None = None) -> None: ...
+
+    def act(self, obs: np.ndarray, info: dict[str, Any], t: int) -> int: ...
+
+
+class TabularPolicy:
+    """A tabular policy on state indices.
+
+    ``pi`` is deterministic (``[S]`` or ``[H, S]`` of actions) or stochastic
+    (``[S, A]`` or ``[H, S, A]`` of probabilities; sampled with the seeded rng).
+    """
+
+    def __init__(self, pi: np.ndarray, name: str = "tabular") -> None:
+        self.pi = np.asarray(pi)
+        self.name = name
+        self.deterministic = self.pi.dtype.kind in "iu"
+        self.time_dependent = self.pi.ndim == (2 if self.deterministic else 3)
+        self.rng = np.random.default_rng(0)
+
+    def reset(self, seed: int | None = None) -> None:
+        self.rng = np.random.default_rng(seed)
+
+    def act(self, obs, info, t: int) -> int:
+        s = info["state"]
+        row = self.pi[min(t, len(self.pi) - 1)] if self.time_dependent else self.pi
+        if self.deterministic:
+            return int(row[s])
+        p = row[s]
+        return int(self.rng.choice(len(p), p=p / p.sum()))
+
+    def exact_value(self, mdp: TabularMDP) -> float | None:
+        n = self.pi.shape[1] if self.time_dependent else self.pi.shape[0]
+        if n != mdp.n_states:
+            return None
+        pi = self.pi
+        if self.time_dependent and len(pi) != mdp.horizon:
+            idx = np.minimum(np.arange(mdp.horizon), len(pi) - 1)
+            pi = pi[idx]
+        return mdp.policy_value(pi)
+
+
+class SB3Policy:
+    """A stable-baselines3 model acting on the compact observation."""
+
+    def __init__(self, model, name: str = "sb3", deterministic: bool = True) -> None:
+        self.model, self.name, self.deterministic = model, name, deterministic
+
+    def reset(self, seed: int | None = None) -> None:
+        if seed is not None:
+            self.model.set_random_seed(seed)
+
+    def act(self, obs, info, t: int) -> int:
+        a, _ = self.model.predict(obs, deterministic=self.deterministic)
+        return int(a)
+
+    def table(self, mdp: TabularMDP) -> np.ndarray:
+        """The greedy action in every state, ``[S]`` (deterministic policies only)."""
+        a, _ = self.model.predict(mdp.features, deterministic=True)
+        return np.asarray(a, dtype=np.int64)
+
+    def exact_value(self, mdp: TabularMDP) -> float | None:
+        if not self.deterministic or mdp.features.shape[1] != self.model.observation_space.shape[0]:
+            return None
+        return mdp.policy_value(self.table(mdp))
+
+
+def oracle_policy(mdp: TabularMDP) -> TabularPolicy:
+    """The exact optimal (time-dependent) policy from backward induction."""
+    return TabularPolicy(np.asarray(mdp.optimal[1]), name="oracle")

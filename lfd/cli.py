@@ -27,6 +27,11 @@ from lfd.cli_expert import demos_app, expert_app  # noqa: E402
 app.add_typer(expert_app, name="expert")
 app.add_typer(demos_app, name="demos")
 
+from lfd.cli_synth import evaluate_cmd, synth  # noqa: E402
+
+app.command("synth")(synth)
+app.command("evaluate")(evaluate_cmd)
+
 
 class CLIError(Exception):
     """An error to print as one line, with exit code 2."""

@@ -89,3 +89,46 @@ class SB3Policy:
 def oracle_policy(mdp: TabularMDP) -> TabularPolicy:
     """The exact optimal (time-dependent) policy from backward induction."""
     return TabularPolicy(np.asarray(mdp.optimal[1]), name="oracle")
+
+
+def load_policy(path: str):
+    """Any saved policy: a product policy JSON (``lfd synth``), a tabular policy JSON,
+    an expert directory / SB3 ``.zip``, or ``oracle:ENV_ID``."""
+    import json
+    from pathlib import Path
+
+    if path.startswith("oracle:"):
+        import envs as _envs
+
+        return oracle_policy(_envs.make_mdp(path.split(":", 1)[1]))
+    p = Path(path)
+    if p.is_dir() or p.suffix == ".zip":
+        from lfd.expert import load_expert
+
+        return load_expert(p)
+    if not p.exists():
+        raise FileNotFoundError(f"{p}: no such policy file")
+    try:
+        d = json.loads(p.read_text())
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{p}: not a policy file (not JSON: {e})") from None
+    fmt = d.get("format") if isinstance(d, dict) else None
+    if fmt == "lfd-product-policy":
+        from synthesis.policy import ProductPolicy
+
+        pol = ProductPolicy.from_dict(d, source=str(p))
+        pol.name = f"synthesis-{pol.objective.value}"
+        return pol
+    if fmt == "lfd-tabular-policy":
+        pi = np.asarray(d["pi"])
+        return TabularPolicy(pi.astype(np.int64) if d.get("deterministic", True) else pi.astype(float), name=d.get("name", "tabular"))
+    raise ValueError(f"{p}: unknown policy format {fmt!r}")
+
+
+def save_tabular_policy(policy: TabularPolicy, path, env: str = "") -> None:
+    from automata.atomic import write_json_atomic
+
+    write_json_atomic(path, {
+        "format": "lfd-tabular-policy", "version": 1, "name": policy.name, "env": env,
+        "deterministic": policy.deterministic, "pi": policy.pi.tolist(),
+    })

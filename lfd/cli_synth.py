@@ -1,0 +1,111 @@
+"""``lfd synth`` and ``lfd evaluate``."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from lfd.progress import progress_bar
+
+
+def _fail(msg: str):
+    typer.secho(f"error: {msg}", err=True, fg=typer.colors.RED)
+    raise typer.Exit(2)
+
+
+def synth(
+    env_id: str = typer.Argument(..., help="env id or layout file"),
+    spec: Path = typer.Argument(..., help="a PDFA from `lfd spec learn`"),
+    objective: str = typer.Option("likelihood", "--objective", help="likelihood or reach"),
+    horizon: Optional[int] = typer.Option(None, "--horizon", help="step bound (default: unbounded)"),
+    out: Path = typer.Option(..., "--out", help="the controller (policy.json)"),
+    export_prism: Optional[Path] = typer.Option(None, "--export-prism", help="also write the product as PRISM (+ .props)"),
+    export_dot: Optional[Path] = typer.Option(None, "--export-dot", help="also write the product as DOT (small products)"),
+    tol: float = typer.Option(1e-10, "--tol"),
+    max_iter: int = typer.Option(100_000, "--max-iter"),
+    seed: int = typer.Option(0, "--seed", help="unused: synthesis is deterministic (kept for a uniform CLI)"),
+    json_: bool = typer.Option(False, "--json"),
+) -> None:
+    """Compose the MDP with a PDFA and synthesize a policy by value iteration."""
+    import envs
+    from automata import PDFA, PDFAError
+    from synthesis import Objective, ProductError, synthesize
+    from synthesis.export import product_to_dot, to_prism
+
+    try:
+        obj = Objective(objective)
+    except ValueError:
+        _fail(f"--objective must be likelihood or reach, got {objective!r}")
+    try:
+        mdp = envs.make_mdp(env_id)
+    except (KeyError, envs.LayoutError) as e:
+        _fail(str(e).strip("'\""))
+    try:
+        pdfa = PDFA.load(spec)
+    except PDFAError as e:
+        _fail(str(e))
+    t0 = time.perf_counter()
+    try:
+        syn = synthesize(mdp, pdfa, obj, horizon=horizon, tol=tol, max_iter=max_iter, env=env_id)
+    except ProductError as e:
+        _fail(f"{spec}: {e}")
+    secs = time.perf_counter() - t0
+    syn.policy.meta.update(spec=str(spec))
+    syn.policy.save(out)
+    info = {"env": env_id, "spec": str(spec), "out": str(out), **syn.summary(), "seconds": secs,
+            "value_initial_state": syn.solution.value, "expected_return": syn.policy.expected_return(mdp),
+            "optimal_value": mdp.optimal_value}
+    if export_prism:
+        to_prism(syn.product, export_prism, horizon=horizon)
+        info["prism"] = str(export_prism)
+    if export_dot:
+        try:
+            product_to_dot(syn.product, export_dot)
+            info["dot"] = str(export_dot)
+        except ValueError as e:
+            _fail(str(e))
+    if json_:
+        typer.echo(json.dumps(info, indent=2))
+        return
+    typer.echo(
+        f"{obj.value}: value {info['value']:.6g} at the initial state; product {info['product_states']} states, "
+        f"{info['product_transitions']} transitions; {info['iterations']} iterations, residual {info['residual']:.3g} "
+        f"({secs:.2f}s) -> {out}"
+    )
+    typer.echo(f"expected MiniGrid return of the controller: {info['expected_return']:.4f} (optimal {mdp.optimal_value:.4f})")
+
+
+def evaluate_cmd(
+    policy: str = typer.Argument(..., help="policy.json, an expert directory or .zip, or oracle:ENV_ID"),
+    env_id: str = typer.Option(..., "--env", help="env id or layout file"),
+    episodes: int = typer.Option(500, "--episodes"),
+    seed: int = typer.Option(0, "--seed"),
+    json_: bool = typer.Option(False, "--json"),
+) -> None:
+    """Monte Carlo evaluation in the MiniGrid env (and the exact value where there is one)."""
+    import envs
+    from automata import PDFAError
+    from lfd.evaluate import evaluate
+    from lfd.policies import load_policy
+
+    try:
+        pol = load_policy(policy)
+        envs.make_mdp(env_id)
+    except (FileNotFoundError, ValueError, PDFAError, KeyError) as e:
+        _fail(str(e).strip("'\""))
+    with progress_bar(f"evaluate {getattr(pol, 'name', 'policy')}", episodes) as bar:
+        res = evaluate(pol, env_id, episodes=episodes, seed=seed, progress=bar)
+    d = res.to_dict()
+    if json_:
+        typer.echo(json.dumps(d, indent=2))
+        return
+    ex = "n/a" if res.exact_value is None else f"{res.exact_value:.4f}"
+    typer.echo(
+        f"{res.policy} on {env_id}, {episodes} episodes: return {res.mean_return:.4f} +- {res.return_se:.4f} "
+        f"(exact {ex}, optimal {res.optimal_value:.4f}); success {res.success_rate:.1%}, lava {res.lava_rate:.1%}, "
+        f"steps {res.mean_steps:.1f}"
+    )

@@ -1,0 +1,212 @@
+"""Value iteration on a :class:`~synthesis.product.ProductMDP`, policy extraction and
+exact policy evaluation.
+
+Both objectives are maximal reachability probabilities of ``accept`` in the
+product's model (see :mod:`synthesis.product`), so one solver serves both:
+
+* **Unbounded** (default): ``V <- max_a T V`` from ``V = [accept]``, with
+  terminal states fixed at their stop value, until the residual
+  ``max |V' - V|`` (or its relative form) is below ``tol`` or ``max_iter`` is hit.
+* **Bounded** (``horizon=H``): finite-horizon backward induction, ``V[t, x]``
+  for ``t = 0..H`` steps taken, ``V[H, x]`` the stop value of terminal states
+  and 0 elsewhere.
+
+**Tie-breaking.** Among the actions within ``tie_tol`` of the maximum, the policy
+takes the one with the fewest expected steps to stopping (reaching a terminal
+state), from a second value iteration restricted to those actions. Without it a
+reachability policy dithers: when every safe route has probability 1, argmax ties
+wander until the time limit. In the unbounded case the second iteration runs on
+the states from which the restricted actions can stop with probability 1 (found
+by the standard almost-sure reachability fixpoint); elsewhere the expected time
+is infinite and the first maximal action is taken.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import spsolve
+
+from synthesis.product import ProductMDP
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True, eq=False)
+class Solution:
+    """Value-iteration result.
+
+    Attributes:
+        V: ``[N + 2]`` (unbounded) or ``[H + 1, N + 2]`` (bounded, ``V[t, x]``).
+        policy: ``[N + 2]`` or ``[H, N + 2]`` int, the greedy action ``pi(x)`` / ``pi(t, x)``.
+        value: ``init_weight * V[init]`` (at ``t = 0``): the objective's optimal value.
+        iterations: value-iteration sweeps (``H`` when bounded).
+        residual: the last sweep's ``max |V' - V|`` (0 when bounded: backward induction is exact).
+        converged: residual below tolerance (always True when bounded).
+        horizon: ``H`` or None.
+        steps: expected steps to stopping under the tie-broken policy (``inf`` where unbounded).
+    """
+
+    V: np.ndarray
+    policy: np.ndarray
+    value: float
+    iterations: int
+    residual: float
+    converged: bool
+    horizon: Optional[int]
+    steps: np.ndarray
+
+    def action(self, x: int, t: int = 0) -> int:
+        return int(self.policy[min(t, len(self.policy) - 1), x] if self.policy.ndim == 2 else self.policy[x])
+
+
+def _q(T: sp.csr_matrix, V: np.ndarray, A: int) -> np.ndarray:
+    return (T @ V).reshape(-1, A)
+
+
+def value_iteration(
+    product: ProductMDP,
+    horizon: int | None = None,
+    tol: float = 1e-10,
+    max_iter: int = 100_000,
+    relative: bool = False,
+    tie_break: bool = True,
+    tie_tol: float = 1e-9,
+) -> Solution:
+    """Solve the product for its objective (see the module docstring).
+
+    Args:
+        horizon: a step bound ``H`` (finite-horizon backward induction), or None.
+        tol: stop when ``max |V' - V| < tol`` (``relative``: divided by ``|V'|`` where it is > 0).
+        max_iter: the iteration cap (unbounded only).
+        tie_break: break ties by fewest expected steps (else: lowest action index).
+        tie_tol: actions within this of the maximum count as tied.
+    """
+    A = product.n_actions
+    T = product.T
+    term = product.terminal
+    stopv = product.stop_value
+    if horizon is not None:
+        return _bounded(product, int(horizon), tie_break, tie_tol)
+    V = stopv.copy()
+    residual, it = np.inf, 0
+    for it in range(1, max_iter + 1):
+        Vn = _q(T, V, A).max(axis=1)
+        Vn[term] = stopv[term]
+        diff = np.abs(Vn - V)
+        if relative:
+            nz = Vn > 0
+            diff[nz] /= Vn[nz]
+        residual = float(diff.max(initial=0.0))
+        V = Vn
+        if residual < tol:
+            break
+    converged = residual < tol
+    if not converged:
+        log.warning("value iteration stopped at max_iter=%d with residual %.3g", max_iter, residual)
+    Q = _q(T, V, A)
+    if tie_break:
+        policy, steps = _tie_break_unbounded(product, Q, V, tie_tol, tol, max_iter)
+    else:
+        policy, steps = Q.argmax(axis=1), np.full(len(V), np.nan)
+    value = product.init_weight * float(V[product.init])
+    return Solution(V, policy.astype(np.int64), value, it, residual, converged, None, steps)
+
+
+def _tie_break_unbounded(product, Q, V, tie_tol, tol, max_iter):
+    A, T, term = product.n_actions, product.T, product.terminal
+    n = len(V)
+    M = Q >= (Q.max(axis=1, keepdims=True) - tie_tol)  # restricted actions [n, A]
+    M[term] = True
+    # Almost-sure reachability of the terminal states using only restricted actions.
+    Z = np.ones(n, dtype=bool)
+    while True:
+        leaves = (T @ (~Z).astype(float)).reshape(n, A) > 0
+        allowed = M & ~leaves
+        R = term & Z
+        while True:
+            hits = (T @ R.astype(float)).reshape(n, A) > 0
+            Rn = R | (Z & (allowed & hits).any(axis=1))
+            if (Rn == R).all():
+                break
+            R = Rn
+        if (R == Z).all():
+            break
+        Z = R
+    allowed[~Z] = False
+    E = np.zeros(n)
+    big = np.inf
+    for _ in range(max_iter):
+        QE = (T @ np.where(Z, E, 0.0)).reshape(n, A)
+        QE = np.where(allowed, QE, big)
+        En = np.where(Z & ~term, 1.0 + QE.min(axis=1), 0.0)
+        if np.abs(En - E).max(initial=0.0) < max(tol, 1e-9) * max(1.0, float(En.max(initial=0.0))):
+            E = En
+            break
+        E = En
+    QE = np.where(allowed, (T @ np.where(Z, E, 0.0)).reshape(n, A), np.inf)
+    policy = np.where(Z, QE.argmin(axis=1), M.argmax(axis=1))
+    steps = np.where(Z, E, np.inf)
+    return policy, steps
+
+
+def _bounded(product: ProductMDP, H: int, tie_break: bool, tie_tol: float) -> Solution:
+    A, T, term, stopv = product.n_actions, product.T, product.terminal, product.stop_value
+    n = product.n_states + 2
+    V = np.zeros((H + 1, n))
+    V[H, term] = stopv[term]
+    E = np.zeros(n)
+    policy = np.zeros((H, n), dtype=np.int64)
+    for t in range(H - 1, -1, -1):
+        Q = _q(T, V[t + 1], A)
+        V[t] = Q.max(axis=1)
+        V[t, term] = stopv[term]
+        if tie_break:
+            M = Q >= (V[t][:, None] - tie_tol)
+            QE = np.where(M, (T @ E).reshape(n, A), np.inf)
+            policy[t] = QE.argmin(axis=1)
+            E = np.where(term, 0.0, 1.0 + QE.min(axis=1))
+        else:
+            policy[t] = Q.argmax(axis=1)
+    value = product.init_weight * float(V[0, product.init])
+    return Solution(V, policy, value, H, 0.0, True, H, E)
+
+
+def evaluate_product_policy(product: ProductMDP, policy: np.ndarray) -> np.ndarray:
+    """Exact value of a deterministic policy on the product: ``V^pi`` ``[N + 2]`` (stationary
+    policy, unbounded; a sparse linear solve) or ``[H + 1, N + 2]`` (``policy`` ``[H, N + 2]``)."""
+    A, T, term, stopv = product.n_actions, product.T, product.terminal, product.stop_value
+    n = product.n_states + 2
+    policy = np.asarray(policy)
+    if policy.ndim == 2:
+        H = len(policy)
+        V = np.zeros((H + 1, n))
+        V[H, term] = stopv[term]
+        rows = np.arange(n)
+        for t in range(H - 1, -1, -1):
+            V[t] = _q(T, V[t + 1], A)[rows, policy[t]]
+            V[t, term] = stopv[term]
+        return V
+    P = T[np.arange(n) * A + policy]  # [n, n] Markov chain
+    # States that can reach accept are transient (accept absorbs), so I - P is
+    # nonsingular on them; the others have value 0.
+    import networkx as nx
+
+    g = nx.DiGraph()
+    g.add_nodes_from(range(n))
+    coo = P.tocoo()
+    g.add_edges_from(zip(coo.row.tolist(), coo.col.tolist()))
+    live = np.zeros(n, dtype=bool)
+    live[list(nx.ancestors(g, product.accept))] = True
+    live &= ~term
+    V = np.where(term, stopv, 0.0).astype(float)
+    ids = np.flatnonzero(live)
+    if len(ids):
+        Pll = P[ids][:, ids]
+        b = P[ids] @ np.where(term, stopv, 0.0)
+        V[ids] = spsolve((sp.identity(len(ids), format="csc") - Pll).tocsc(), b)
+    return V

@@ -1,4 +1,7 @@
-"""``make bench``: every benchmark in one run; each prints ratios measured side by side."""
+"""``make bench``: every benchmark in one run; each prints ratios measured side by side.
+
+Writes all results to ``runs/bench.json``. ``make bench BENCH="env synth"`` runs a subset.
+"""
 
 from __future__ import annotations
 
@@ -11,21 +14,23 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 
 import bench_env  # noqa: E402
+import bench_expert  # noqa: E402
+import bench_gail  # noqa: E402
+import bench_spec  # noqa: E402
+import bench_synth  # noqa: E402
 
-BENCHES = [("env", bench_env.main)]
-for name in ("bench_spec", "bench_synth"):
-    try:
-        mod = __import__(name)
-        BENCHES.append((name.removeprefix("bench_"), mod.main))
-    except ImportError:
-        pass
+BENCHES = {"env": bench_env.main, "spec": bench_spec.main, "synth": bench_synth.main, "expert": bench_expert.main, "gail": bench_gail.main}
 
 
 def main() -> None:
-    results = {}
-    for name, fn in BENCHES:
-        results[name] = fn()
+    names = sys.argv[1:] or list(BENCHES)
+    unknown = [n for n in names if n not in BENCHES]
+    if unknown:
+        sys.exit(f"unknown benchmark(s) {unknown}; choose from {list(BENCHES)}")
     out = Path("runs/bench.json")
+    results = json.loads(out.read_text()) if out.exists() else {}
+    for name in names:
+        results[name] = BENCHES[name]()
     out.parent.mkdir(exist_ok=True)
     out.write_text(json.dumps(results, indent=2) + "\n")
     print(f"wrote {out}")

@@ -32,6 +32,10 @@ from lfd.cli_synth import evaluate_cmd, synth  # noqa: E402
 app.command("synth")(synth)
 app.command("evaluate")(evaluate_cmd)
 
+from lfd.cli_imitate import imitate  # noqa: E402
+
+app.command("imitate")(imitate)
+
 
 class CLIError(Exception):
     """An error to print as one line, with exit code 2."""

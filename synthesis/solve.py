@@ -6,7 +6,9 @@ product's model (see :mod:`synthesis.product`), so one solver serves both:
 
 * **Unbounded** (default): ``V <- max_a T V`` from ``V = [accept]``, with
   terminal states fixed at their stop value, until the residual
-  ``max |V' - V|`` (or its relative form) is below ``tol`` or ``max_iter`` is hit.
+  ``max |V' - V|`` of a sweep (or its relative form) is below ``tol`` or
+  ``max_iter`` is hit. Sweeps are Gauss-Seidel by default (a compiled kernel,
+  :mod:`synthesis.kernels`) or Jacobi (``method="jacobi"``, plain numpy).
 * **Bounded** (``horizon=H``): finite-horizon backward induction, ``V[t, x]``
   for ``t = 0..H`` steps taken, ``V[H, x]`` the stop value of terminal states
   and 0 elsewhere.
@@ -25,7 +27,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
-from typing import Optional
+from typing import Literal, Optional
 
 import numpy as np
 import scipy.sparse as sp
@@ -34,6 +36,7 @@ from scipy.sparse.linalg import spsolve
 from synthesis.product import ProductMDP
 
 log = logging.getLogger(__name__)
+Method = Literal["gauss-seidel", "jacobi"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -65,7 +68,16 @@ class Solution:
 
 
 def _q(T: sp.csr_matrix, V: np.ndarray, A: int) -> np.ndarray:
+    """``Q[x, a] = sum_x' T[x, a, x'] V[x']``, shape ``[n, A]``."""
     return (T @ V).reshape(-1, A)
+
+
+def _max_blocks(q: np.ndarray, A: int, n: int) -> np.ndarray:
+    """Max over ``a`` of ``q[a * n + x]``: elementwise over contiguous blocks."""
+    out = q[:n].copy()
+    for a in range(1, A):
+        np.maximum(out, q[a * n : (a + 1) * n], out=out)
+    return out
 
 
 def value_iteration(
@@ -76,6 +88,7 @@ def value_iteration(
     relative: bool = False,
     tie_break: bool = True,
     tie_tol: float = 1e-9,
+    method: Method = "gauss-seidel",
 ) -> Solution:
     """Solve the product for its objective (see the module docstring).
 
@@ -85,6 +98,7 @@ def value_iteration(
         max_iter: the iteration cap (unbounded only).
         tie_break: break ties by fewest expected steps (else: lowest action index).
         tie_tol: actions within this of the maximum count as tied.
+        method: ``"gauss-seidel"`` (compiled, in place; the default) or ``"jacobi"`` (numpy).
     """
     A = product.n_actions
     T = product.T
@@ -92,19 +106,45 @@ def value_iteration(
     stopv = product.stop_value
     if horizon is not None:
         return _bounded(product, int(horizon), tie_break, tie_tol)
-    V = stopv.copy()
+    # Terminal states (and the sinks) keep their stop value, so iterate only on the
+    # non-terminal block: v <- max_a (M v + c), M = T[nt rows, nt cols] and
+    # c = T[nt rows, terminal cols] @ stop_value. This drops every reject entry.
+    nt = np.flatnonzero(~term)
+    n_nt = len(nt)
+    if method == "gauss-seidel":
+        rows = (nt[:, None] * A + np.arange(A)).ravel()
+    else:
+        # Action-major rows (a, x): the max over actions is an elementwise maximum
+        # of A contiguous blocks (numpy's max over a short last axis is slow).
+        rows = (np.arange(A)[:, None] + nt[None, :] * A).ravel()
+    Tr = T[rows]
+    M = Tr[:, nt].tocsr()
+    c = Tr @ np.where(term, stopv, 0.0)
+    v = np.zeros(n_nt)
     residual, it = np.inf, 0
-    for it in range(1, max_iter + 1):
-        Vn = _q(T, V, A).max(axis=1)
-        Vn[term] = stopv[term]
-        diff = np.abs(Vn - V)
-        if relative:
-            nz = Vn > 0
-            diff[nz] /= Vn[nz]
-        residual = float(diff.max(initial=0.0))
-        V = Vn
-        if residual < tol:
-            break
+    if method == "gauss-seidel":
+        from synthesis.kernels import gauss_seidel_max
+
+        # Sweep in reverse breadth-first order: states near the goal come first.
+        order = np.arange(n_nt - 1, -1, -1, dtype=np.int64)
+        it, residual = gauss_seidel_max(M.indptr, M.indices, M.data, c, v, order, A, tol, max_iter, relative)
+    elif method == "jacobi":
+        for it in range(1, max_iter + 1):
+            q = M @ v
+            q += c
+            vn = _max_blocks(q, A, n_nt)
+            diff = np.abs(vn - v)
+            if relative:
+                nz = vn > 0
+                diff[nz] /= vn[nz]
+            residual = float(diff.max(initial=0.0))
+            v = vn
+            if residual < tol:
+                break
+    else:
+        raise ValueError(f"method must be 'gauss-seidel' or 'jacobi', got {method!r}")
+    V = np.where(term, stopv, 0.0)
+    V[nt] = v
     converged = residual < tol
     if not converged:
         log.warning("value iteration stopped at max_iter=%d with residual %.3g", max_iter, residual)

@@ -215,3 +215,13 @@ def test_networkx_view_and_scc(mdp1, oracle_demos):
     assert prod.can_reach_accept()[prod.init]
     sccs = prod.sccs()
     assert {prod.accept} in sccs and {prod.reject} in sccs
+
+
+@settings(**SETTINGS)
+@given(labeled_mdps(), pdfas_abc, objectives)
+def test_gauss_seidel_equals_jacobi(mdp, pdfa, objective):
+    prod = build_product(mdp, pdfa, objective)
+    gs = value_iteration(prod, tol=1e-13, method="gauss-seidel")
+    ja = value_iteration(prod, tol=1e-13, method="jacobi")
+    np.testing.assert_allclose(gs.V, ja.V, atol=1e-9)
+    assert gs.value == pytest.approx(ja.value, abs=1e-9)

@@ -1,0 +1,222 @@
+"""GAIL with imitation's ``GAIL`` and an SB3 PPO generator, on the fixed-horizon env.
+
+GAIL: J. Ho and S. Ermon, "Generative Adversarial Imitation Learning", NeurIPS 2016.
+
+**Why the horizon must be fixed.** imitation's GAIL reward is
+``-log(1 - D(s, a)) > 0``: every step is paid. If episodes end at the goal, the
+learner earns more by *not* reaching it, and wanders near the goal forever; this
+is how the study we build on got a return of 0.00 after 1M steps. Here the
+learner trains on :class:`envs.SB3TabularVecEnv` with ``fixed_horizon=True``:
+goal and lava are absorbing and every episode lasts exactly ``H`` steps, and the
+demonstrations are padded the same way (:meth:`lfd.demos.Demos.to_imitation`).
+``fixed_horizon=False`` reproduces the failure (episodes end at the goal, with
+``allow_variable_horizon=True``).
+
+**Defaults, and what they fix.** Even with a fixed horizon, GAIL from scratch
+failed here: the padded demonstrations sit in the absorbing goal state about 87%
+of the time, so "is this the goal?" alone gives the discriminator ~94%
+accuracy; it then (correctly) marks the start region, where the learner
+lingers, as the generator's, and the only strong reward is the goal the learner
+has not found. Measured with 100 demonstrations, 300k steps: ent_coef 0.01, lr
+1e-3, gamma 0.95 stayed at return 0 (seeds 0, 1; discriminator accuracy 0.95);
+random starts learned at ~130k steps and collapsed by 200k. The default
+therefore warm-starts the generator's policy with BC on the same demonstrations
+(``bc_init``; the PPO value function starts untrained) and then runs GAIL with
+``ent_coef=0`` and lr 3e-4, which holds the expert's return to the end of the
+budget (``make bench`` and the slow tests measure it on 3 seeds).
+
+The discriminator (imitation's ``BasicRewardNet``) sees the compact observation
+and the one-hot action, with a ``RunningNorm`` input normalisation. Each round
+trains the generator for ``gen_train_timesteps`` steps, then the discriminator
+``n_disc_updates_per_round`` times. The learning curve logs, per round,
+the environment steps, the learner's *true* return and success probability
+(exact, on the tabular model; logged only, never used to pick a policy), and the
+discriminator's loss and accuracy, to ``curve.csv`` and TensorBoard (``tb/``).
+The policy that counts is the one at the end of the budget.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import logging
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Callable, Optional
+
+import numpy as np
+
+import envs
+from automata.atomic import atomic_path, write_json_atomic
+from lfd.demos import Demos
+from lfd.policies import SB3Policy
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class GAILConfig:
+    """GAIL and PPO-generator settings (defaults sized for 100 demonstrations)."""
+
+    total_timesteps: int = 300_000
+    n_envs: int = 8
+    n_steps: int = 256  # PPO rollout per env: gen_train_timesteps = n_steps * n_envs
+    batch_size: int = 256
+    n_epochs: int = 10
+    learning_rate: float = 3e-4
+    gamma: float = 0.95
+    gae_lambda: float = 0.95
+    ent_coef: float = 0.0
+    clip_range: float = 0.2
+    net_arch: tuple[int, ...] = (64, 64)
+    demo_batch_size: int = 1024
+    n_disc_updates_per_round: int = 4
+    disc_lr: float = 3e-4
+    gen_replay_buffer_capacity: int = 8192
+    reward_hidden: tuple[int, ...] = (32, 32)
+    fixed_horizon: bool = True
+    random_start: bool = False  # learner episodes start in random non-terminal states
+    bc_init: bool = True  # warm-start the generator's policy with BC on the demonstrations
+
+    @property
+    def gen_train_timesteps(self) -> int:
+        return self.n_steps * self.n_envs
+
+
+MODEL_FILE, REWARD_FILE, STATE_FILE, CURVE_FILE, METRICS_FILE = "model.zip", "reward_net.pt", "state.json", "curve.csv", "metrics.json"
+CURVE_FIELDS = ["round", "timesteps", "true_return", "success", "stochastic_return", "disc_loss", "disc_acc", "disc_acc_expert", "disc_acc_gen", "wall_time"]
+
+
+def exact_stats(model, mdp) -> tuple[float, float, float]:
+    """Exact expected return and goal probability of the greedy policy, and the
+    expected return of the stochastic policy."""
+    import torch
+
+    pi = SB3Policy(model).table(mdp)
+    ret = mdp.policy_value(pi)
+    succ = dataclasses.replace(mdp, reward_decay=0.0).policy_value(pi)
+    with torch.no_grad():
+        probs = model.policy.get_distribution(torch.as_tensor(mdp.features)).distribution.probs.numpy()
+    stoch = mdp.policy_value(probs.astype(np.float64) / probs.sum(axis=1, keepdims=True))
+    return ret, succ, stoch
+
+
+def train_gail(
+    demos: Demos,
+    env_id: str,
+    out: str | Path,
+    cfg: GAILConfig = GAILConfig(),
+    seed: int = 0,
+    resume: bool = True,
+    progress: Optional[Callable[[int, int], None]] = None,
+    torch_threads: int = 1,
+) -> dict:
+    """Train GAIL; write the policy, ``reward_net.pt``, ``curve.csv``, TensorBoard logs and
+    ``state.json`` (for resuming) into ``out``. Returns the final round's curve row."""
+    import torch
+    from imitation.algorithms.adversarial.gail import GAIL
+    from imitation.rewards.reward_nets import BasicRewardNet
+    from imitation.util import logger as imit_logger
+    from imitation.util.networks import RunningNorm
+    from stable_baselines3 import PPO
+    from torch.utils.tensorboard import SummaryWriter
+
+    torch.set_num_threads(torch_threads)
+    torch.manual_seed(seed)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    mdp = envs.make_mdp(env_id)
+    venv = envs.SB3TabularVecEnv(
+        mdp, num_envs=cfg.n_envs, obs="compact", fixed_horizon=cfg.fixed_horizon, random_start=cfg.random_start, seed=seed
+    )
+    trajs = demos.to_imitation(mdp, fixed_horizon=cfg.fixed_horizon)
+    state_path = out / STATE_FILE
+    start_round = 0
+    resumed = False
+    if resume and state_path.exists() and (out / MODEL_FILE).exists():
+        st = json.loads(state_path.read_text())
+        if st.get("config") == _cfg_json(cfg) and st.get("seed") == seed:
+            start_round, resumed = int(st["round"]), True
+    if resumed:
+        gen = PPO.load(out / MODEL_FILE, env=venv, device="cpu")
+    else:
+        gen = PPO(
+            "MlpPolicy", venv, n_steps=cfg.n_steps, batch_size=cfg.batch_size, n_epochs=cfg.n_epochs,
+            learning_rate=cfg.learning_rate, gamma=cfg.gamma, gae_lambda=cfg.gae_lambda, ent_coef=cfg.ent_coef,
+            clip_range=cfg.clip_range, policy_kwargs={"net_arch": list(cfg.net_arch)}, seed=seed, device="cpu", verbose=0,
+        )
+    if cfg.bc_init and not resumed:
+        from lfd.bc import BCConfig, train_bc
+
+        bc = train_bc(demos, env_id, BCConfig(net_arch=cfg.net_arch), seed=seed, torch_threads=torch_threads)
+        gen.policy.load_state_dict(bc["policy"].model.policy.state_dict())
+    reward_net = BasicRewardNet(venv.observation_space, venv.action_space, hid_sizes=cfg.reward_hidden, normalize_input_layer=RunningNorm)
+    if resumed:
+        reward_net.load_state_dict(torch.load(out / REWARD_FILE, weights_only=True))
+    logger = imit_logger.configure(str(out / "imitation_log"), format_strs=[])
+    trainer = GAIL(
+        demonstrations=trajs, demo_batch_size=cfg.demo_batch_size, gen_replay_buffer_capacity=cfg.gen_replay_buffer_capacity,
+        n_disc_updates_per_round=cfg.n_disc_updates_per_round, venv=venv, gen_algo=gen, reward_net=reward_net,
+        disc_opt_kwargs={"lr": cfg.disc_lr}, allow_variable_horizon=not cfg.fixed_horizon, custom_logger=logger,
+        init_tensorboard=False,
+    )
+    n_rounds = cfg.total_timesteps // cfg.gen_train_timesteps
+    curve_rows = _read_curve(out / CURVE_FILE)[:start_round] if resumed else []
+    tb = SummaryWriter(str(out / "tb"))
+    t0 = time.perf_counter() - (curve_rows[-1]["wall_time"] if curve_rows else 0.0)
+    for r in range(start_round, n_rounds):
+        trainer.train_gen(cfg.gen_train_timesteps)
+        stats: dict = {}
+        for _ in range(cfg.n_disc_updates_per_round):
+            stats = trainer.train_disc()
+        ret, succ, stoch = exact_stats(gen, mdp)
+        row = {
+            "round": r + 1, "timesteps": (r + 1) * cfg.gen_train_timesteps, "true_return": ret, "success": succ,
+            "stochastic_return": stoch,
+            "disc_loss": float(stats.get("disc_loss", np.nan)), "disc_acc": float(stats.get("disc_acc", np.nan)),
+            "disc_acc_expert": float(stats.get("disc_acc_expert", np.nan)), "disc_acc_gen": float(stats.get("disc_acc_gen", np.nan)),
+            "wall_time": time.perf_counter() - t0,
+        }
+        curve_rows.append(row)
+        for k in ("true_return", "success", "stochastic_return", "disc_loss", "disc_acc"):
+            tb.add_scalar(f"gail/{k}", row[k], row["timesteps"])
+        if progress is not None:
+            progress(row["timesteps"], n_rounds * cfg.gen_train_timesteps)
+        if (r + 1) % 10 == 0 or r + 1 == n_rounds:
+            _checkpoint(out, gen, reward_net, curve_rows, cfg, seed, r + 1)
+    tb.close()
+    if resumed and start_round >= n_rounds:
+        log.info("nothing to do: %s already holds %d rounds", out, start_round)
+    if not curve_rows:
+        raise ValueError(f"budget {cfg.total_timesteps} is less than one round ({cfg.gen_train_timesteps} steps)")
+    return curve_rows[-1]
+
+
+def _cfg_json(cfg: GAILConfig) -> dict:
+    """The config as stored for resuming; the budget may grow between runs."""
+    d = json.loads(json.dumps(asdict(cfg)))
+    d.pop("total_timesteps")
+    return d
+
+
+def _checkpoint(out: Path, gen, reward_net, rows, cfg, seed, rnd) -> None:
+    import torch
+
+    with atomic_path(out / MODEL_FILE, suffix=".zip") as tmp:
+        gen.save(tmp)
+    with atomic_path(out / REWARD_FILE) as tmp:
+        torch.save(reward_net.state_dict(), tmp)
+    with atomic_path(out / CURVE_FILE) as tmp, open(tmp, "w", newline="") as fh:
+        w = csv.DictWriter(fh, CURVE_FIELDS)
+        w.writeheader()
+        w.writerows(rows)
+    write_json_atomic(out / STATE_FILE, {"round": rnd, "seed": seed, "config": _cfg_json(cfg)})
+
+
+def _read_curve(path: Path) -> list[dict]:
+    if not path.exists():
+        return []
+    with open(path) as fh:
+        return [{k: (int(v) if k in ("round", "timesteps") else float(v)) for k, v in row.items()} for row in csv.DictReader(fh)]

@@ -1,0 +1,152 @@
+"""Maximum causal entropy IRL with imitation's ``MCEIRL`` on the exact tabular model.
+
+B. D. Ziebart, "Modeling Purposeful Adaptive Behavior with the Principle of
+Maximum Causal Entropy", PhD thesis, CMU, 2010; deep variant: M. Wulfmeier,
+P. Ondruska and I. Posner, "Maximum Entropy Deep Inverse Reinforcement
+Learning", arXiv:1507.04888, 2015.
+
+The environment is :meth:`envs.TabularMDP.to_seals` (finite horizon ``H =
+max_steps``, goal and lava absorbing); the demonstrations are state-index
+trajectories padded to ``H`` steps with their absorbing last state, so their
+occupancy measure is over ``t = 0..H`` like the model's. Rewards are state-only,
+``r(s) = f(phi(s))``:
+
+* ``linear``: ``phi(s)`` is one-hot cell plus one-hot direction, ``f`` linear;
+  a per-cell reward (one-hot x, y, dir alone would make the reward additive in
+  x and y and unable to single out the goal cell).
+* ``mlp``: ``phi(s)`` is the compact one-hot x, y, dir and ``f`` a small MLP.
+
+The result: the reward ``r[s]``, the soft-optimal policy ``pi[t, s, a]``
+(stochastic, time-dependent), and a heatmap of the reward over the grid.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+from enum import Enum
+from pathlib import Path
+
+import numpy as np
+
+import envs
+from envs import TabularMDP
+from lfd.demos import Demos
+from lfd.policies import TabularPolicy
+
+log = logging.getLogger(__name__)
+
+
+class RewardModel(str, Enum):
+    linear = "linear"
+    mlp = "mlp"
+
+
+@dataclass(frozen=True)
+class MCEConfig:
+    reward: RewardModel = RewardModel.linear
+    lr: float = 0.05
+    max_iter: int = 600
+    linf_eps: float = 1e-3
+    hidden: tuple[int, ...] = (64, 64)
+
+
+def cell_features(mdp: TabularMDP) -> np.ndarray:
+    """``[S, W*H + 4]`` float32: one-hot cell (``y * W + x``) and one-hot direction."""
+    S = mdp.n_states
+    out = np.zeros((S, mdp.width * mdp.height + 4), dtype=np.float32)
+    r = np.arange(S)
+    out[r, mdp.states[:, 1] * mdp.width + mdp.states[:, 0]] = 1.0
+    out[r, mdp.width * mdp.height + mdp.states[:, 2]] = 1.0
+    return out
+
+
+def train_mce_irl(demos: Demos, env_id: str, cfg: MCEConfig = MCEConfig(), seed: int = 0, torch_threads: int = 1) -> dict:
+    """Run MCE-IRL; returns ``reward`` ``[S]``, ``pi`` ``[H, S, A]``, the policy, and stats."""
+    import torch
+    from imitation.algorithms.mce_irl import MCEIRL
+    from imitation.data.types import Trajectory
+    from imitation.rewards.reward_nets import BasicRewardNet
+    from imitation.util import logger as imit_logger
+
+    torch.set_num_threads(torch_threads)
+    torch.manual_seed(seed)
+    mdp = envs.make_mdp(env_id)
+    feats = cell_features(mdp) if RewardModel(cfg.reward) is RewardModel.linear else mdp.features
+    pomdp = mdp.to_seals(features=feats)
+    H = mdp.horizon
+    trajs = []
+    for s, a in zip(demos.states, demos.actions):
+        pad = H - len(a)
+        obs = np.concatenate([s, np.repeat(s[-1:], max(pad, 0))])[: H + 1]
+        acts = np.concatenate([a, np.zeros(max(pad, 0), dtype=a.dtype)])[:H]
+        trajs.append(Trajectory(obs=obs, acts=acts, infos=None, terminal=True))
+    hid = () if RewardModel(cfg.reward) is RewardModel.linear else cfg.hidden
+    reward_net = BasicRewardNet(pomdp.observation_space, pomdp.action_space, hid_sizes=hid, use_action=False, use_done=False, use_next_state=False)
+    trainer = MCEIRL(
+        trajs, pomdp, reward_net, rng=np.random.default_rng(seed), optimizer_kwargs={"lr": cfg.lr},
+        linf_eps=cfg.linf_eps, log_interval=None, custom_logger=imit_logger.configure(format_strs=[]),
+    )
+    t0 = time.perf_counter()
+    curve: list[dict] = []
+    done_iter = 0
+    chunk = 25
+    while done_iter < cfg.max_iter:
+        # imitation's optimizer state persists across calls, so chunks continue one run.
+        occ = trainer.train(max_iter=min(chunk, cfg.max_iter - done_iter))
+        done_iter += chunk
+        linf = float(np.max(np.abs(trainer.demo_state_om - occ)))
+        pi_now = np.asarray(trainer.policy.pi, dtype=np.float64)
+        curve.append({"iteration": done_iter, "linf_occupancy": linf, "true_return": mdp.policy_value(pi_now), "wall_time": time.perf_counter() - t0})
+        if linf <= cfg.linf_eps:
+            break
+    secs = time.perf_counter() - t0
+    with torch.no_grad():
+        r = reward_net(torch.as_tensor(feats), None, None, None).numpy().astype(np.float64)
+    pi = np.asarray(trainer.policy.pi, dtype=np.float64)  # [H, S, A]
+    policy = TabularPolicy(pi, name=f"mce-irl-{RewardModel(cfg.reward).value}")
+    return {
+        "reward": r, "pi": pi, "policy": policy, "seconds": secs, "curve": curve,
+        "linf_occupancy": float(np.max(np.abs(trainer.demo_state_om - occ))),
+        "exact_value": mdp.policy_value(pi), "optimal_value": mdp.optimal_value,
+    }
+
+
+def reward_grid(mdp: TabularMDP, reward: np.ndarray) -> np.ndarray:
+    """``[height, width]``: the reward of each cell (mean over directions; NaN on walls)."""
+    g = np.full((mdp.height, mdp.width), np.nan)
+    sums = np.zeros((mdp.height, mdp.width))
+    cnt = np.zeros((mdp.height, mdp.width))
+    np.add.at(sums, (mdp.states[:, 1], mdp.states[:, 0]), reward)
+    np.add.at(cnt, (mdp.states[:, 1], mdp.states[:, 0]), 1)
+    ok = cnt > 0
+    g[ok] = sums[ok] / cnt[ok]
+    return g
+
+
+def plot_reward_heatmap(mdp: TabularMDP, reward: np.ndarray, path: str | Path, title: str = "MCE-IRL reward") -> Path:
+    """Write the reward heatmap (PNG), with G and L marked on goal and lava cells."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from automata.atomic import atomic_path
+
+    g = reward_grid(mdp, reward)
+    fig, ax = plt.subplots(figsize=(1 + 0.6 * mdp.width, 0.6 * mdp.height + 0.6))
+    im = ax.imshow(g, cmap="viridis")
+    for y, row in enumerate(mdp.layout.rows):
+        for x, c in enumerate(row):
+            if c in "GL":
+                ax.text(x, y, c, ha="center", va="center", color="white", fontweight="bold")
+    ax.set_xticks(range(mdp.width))
+    ax.set_yticks(range(mdp.height))
+    ax.set_title(title)
+    fig.colorbar(im, ax=ax, shrink=0.8)
+    fig.tight_layout()
+    with atomic_path(path, suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=100)
+    plt.close(fig)
+    return Path(path)

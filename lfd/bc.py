@@ -68,7 +68,8 @@ def train_bc(demos: Demos, env_id: str, cfg: BCConfig = BCConfig(), seed: int = 
     )
     trainer = bc.BC(
         observation_space=venv.observation_space, action_space=venv.action_space, demonstrations=transitions,
-        rng=np.random.default_rng(seed), policy=policy, batch_size=cfg.batch_size, ent_weight=cfg.ent_weight,
+        # imitation needs at least one full batch of transitions
+        rng=np.random.default_rng(seed), policy=policy, batch_size=min(cfg.batch_size, len(transitions)), ent_weight=cfg.ent_weight,
         l2_weight=cfg.l2_weight, optimizer_kwargs={"lr": cfg.lr}, custom_logger=imit_logger.configure(format_strs=[]),
     )
     t0 = time.perf_counter()

@@ -36,6 +36,11 @@ from lfd.cli_imitate import imitate  # noqa: E402
 
 app.command("imitate")(imitate)
 
+from lfd.cli_compare import compare, render  # noqa: E402
+
+app.command("compare")(compare)
+app.command("render")(render)
+
 
 class CLIError(Exception):
     """An error to print as one line, with exit code 2."""
@@ -109,23 +114,26 @@ def env_show(
 
 
 @app.command("demo")
-def demo(seed: int = typer.Option(0, "--seed"), json_: bool = typer.Option(False, "--json")) -> None:
-    """The main job: the environments and their optimal values."""
-    rows = [env_summary(e) for e in ("SlipperyDistShift1-v0", "SlipperyDistShift2-v0", "SlipperyDistShift3-v0")]
-    if json_:
-        emit_json(rows)
-        return
-    from rich.console import Console
-    from rich.table import Table
+def demo(
+    out: Path = typer.Option(Path("runs/compare"), "--out"),
+    seed: int = typer.Option(0, "--seed", help="first seed"),
+    json_: bool = typer.Option(False, "--json"),
+) -> None:
+    """The main job: the environments, then the full comparison with default settings."""
+    from lfd.cli_compare import compare
 
-    mdp = _mdp("SlipperyDistShift1-v0")
-    typer.echo(mdp.layout.to_ascii())
-    t = Table(title="Labeled slippery gridworlds (exact tabular model)")
-    for col in ("env_id", "n_states", "n_actions", "labels", "horizon", "slip", "optimal_value"):
-        t.add_column(col)
-    for r in rows:
-        t.add_row(r["env_id"], str(r["n_states"]), str(r["n_actions"]), " ".join(r["labels"]), str(r["horizon"]), str(r["slip"]), f"{r['optimal_value']:.4f}")
-    Console().print(t)
+    rows = [env_summary(e) for e in ("SlipperyDistShift1-v0", "SlipperyDistShift2-v0", "SlipperyDistShift3-v0")]
+    if not json_:
+        from rich.console import Console
+        from rich.table import Table
+
+        t = Table(title="Labeled slippery gridworlds (exact tabular model)")
+        for col in ("env_id", "n_states", "labels", "horizon", "slip", "optimal_value"):
+            t.add_column(col)
+        for r in rows:
+            t.add_row(r["env_id"], str(r["n_states"]), " ".join(r["labels"]), str(r["horizon"]), str(r["slip"]), f"{r['optimal_value']:.4f}")
+        Console().print(t)
+    compare(out=out, seeds=3, seed=seed, tiny=False, gail_timesteps=None, episodes=None, workers=2, train_env=None, json_=json_)
 
 
 def main() -> None:

@@ -125,8 +125,10 @@ def record_demos(
 
 def save_demos(demos: Demos, out_dir: str | Path) -> Path:
     """Write the three formats and ``meta.json`` (see the module docstring), atomically."""
+    import datasets
     from imitation.data import serialize
 
+    datasets.disable_progress_bars()
     out = Path(out_dir)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))

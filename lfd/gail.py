@@ -156,8 +156,10 @@ def train_gail(
     if resumed:
         reward_net.load_state_dict(torch.load(out / REWARD_FILE, weights_only=True))
     logger = imit_logger.configure(str(out / "imitation_log"), format_strs=[])
+    n_trans = sum(len(t.acts) for t in trajs)
+    demo_batch = min(cfg.demo_batch_size, n_trans)  # imitation needs at least one full batch
     trainer = GAIL(
-        demonstrations=trajs, demo_batch_size=cfg.demo_batch_size, gen_replay_buffer_capacity=cfg.gen_replay_buffer_capacity,
+        demonstrations=trajs, demo_batch_size=demo_batch, gen_replay_buffer_capacity=cfg.gen_replay_buffer_capacity,
         n_disc_updates_per_round=cfg.n_disc_updates_per_round, venv=venv, gen_algo=gen, reward_net=reward_net,
         disc_opt_kwargs={"lr": cfg.disc_lr}, allow_variable_horizon=not cfg.fixed_horizon, custom_logger=logger,
         init_tensorboard=False,

@@ -57,6 +57,7 @@ def run_imitation(
     eval_episodes: int = 500,
     fixed_horizon: bool = True,
     reward: str = "linear",
+    mce_max_iter: int = 600,
     resume: bool = True,
     progress: Optional[Callable[[int, int], None]] = None,
 ) -> dict:
@@ -88,7 +89,7 @@ def run_imitation(
         from lfd.mce import MCEConfig, RewardModel, plot_reward_heatmap, train_mce_irl
         from lfd.policies import save_tabular_policy
 
-        res = train_mce_irl(demos, env_id, MCEConfig(reward=RewardModel(reward)), seed=seed)
+        res = train_mce_irl(demos, env_id, MCEConfig(reward=RewardModel(reward), max_iter=mce_max_iter), seed=seed)
         policy = res["policy"]
         save_tabular_policy(policy, out / "policy.json", env=env_id)
         with atomic_path(out / "reward.npy", suffix=".npy") as tmp:

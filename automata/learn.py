@@ -53,13 +53,11 @@ class Algo(str, Enum):
 
 def encode_for_aalpy(traces: Iterable[Sequence[str]]) -> list[list[str]]:
     """``[<init>, x1, ..., xn, <stop>]`` per trace (see the module docstring)."""
-    out = []
-    for t in traces:
-        for s in t:
-            if s in RESERVED:
-                raise ValueError(f"symbol {s!r} is reserved")
-        out.append([INIT, *t, STOP])
-    return out
+    traces = list(traces)
+    bad = set().union(*traces) & set(RESERVED) if traces else set()
+    if bad:
+        raise ValueError(f"symbol {sorted(bad)[0]!r} is reserved")
+    return [[INIT, *t, STOP] for t in traces]
 
 
 @contextmanager
@@ -136,13 +134,14 @@ def learn_pdfa(
             here but never seen get probability 0 everywhere.
     """
     algo = Algo(algo)
+    traces = [t if isinstance(t, list) else list(t) for t in traces]
     data = encode_for_aalpy(traces)
     if not data:
         raise ValueError("no traces to learn from")
     if not 0 < eps <= 2:
         raise ValueError(f"eps must be in (0, 2], got {eps}")
     mc = run_aalpy(data, algo, eps)
-    seen = sorted({s for d in data for s in d[1:-1]})
+    seen = sorted(set().union(*traces))
     if alphabet is not None:
         missing = set(seen) - set(alphabet)
         if missing:

@@ -36,6 +36,7 @@ from automata.atomic import atomic_path
 
 Trace = list[str]
 RESERVED = ("<init>", "<stop>")
+_DECODER = json.JSONDecoder()
 
 
 class TraceFormat(str, Enum):
@@ -63,12 +64,24 @@ def guess_format(path: str | Path) -> TraceFormat:
     return TraceFormat.text
 
 
-def _check_symbols(path, lineno: int, syms: Sequence) -> None:
+def _check_symbols(path, lineno: int, syms: Sequence, ok: set | None = None) -> None:
+    """Raise TraceFileError unless every symbol is a non-empty string without white space
+    and not reserved. ``ok`` caches symbols already checked (most traces reuse a few)."""
+    if ok is not None:
+        try:
+            if ok.issuperset(syms):
+                return
+        except TypeError:  # an unhashable item, e.g. a JSON object
+            pass
     for s in syms:
+        if ok is not None and isinstance(s, str) and s in ok:
+            continue
         if not isinstance(s, str) or not s or any(c.isspace() for c in s):
             raise TraceFileError(path, lineno, f"symbol {s!r} is not a non-empty string without white space")
         if s in RESERVED:
             raise TraceFileError(path, lineno, f"symbol {s!r} is reserved")
+        if ok is not None:
+            ok.add(s)
 
 
 def iter_traces(path: str | Path, fmt: TraceFormat | str | None = None) -> Iterator[Trace]:
@@ -84,20 +97,25 @@ def iter_traces(path: str | Path, fmt: TraceFormat | str | None = None) -> Itera
             yield from _iter_abbadingo(p, fh)
             return
         n = 0
+        ok: set[str] = set()
         for lineno, raw in enumerate(fh, start=1):
             line = raw.strip()
             if not line:
                 raise TraceFileError(p, lineno, "empty line where a trace is required")
             if fmt is TraceFormat.jsonl:
                 try:
-                    tr = json.loads(line)
+                    # raw_decode on the stripped line: json.loads without its
+                    # per-call type check and trailing-whitespace regex.
+                    tr, end = _DECODER.raw_decode(line)
                 except json.JSONDecodeError as e:
                     raise TraceFileError(p, lineno, f"not valid JSON ({e.msg} at column {e.colno})") from None
+                if end != len(line):
+                    raise TraceFileError(p, lineno, f"not valid JSON (extra data at column {end + 1})")
                 if not isinstance(tr, list):
                     raise TraceFileError(p, lineno, f"expected a JSON list of symbols, got {type(tr).__name__}")
             else:
                 tr = line.split()
-            _check_symbols(p, lineno, tr)
+            _check_symbols(p, lineno, tr, ok)
             n += 1
             yield tr
         if n == 0:
@@ -116,6 +134,7 @@ def _iter_abbadingo(p: Path, fh) -> Iterator[Trace]:
     except (ValueError, IndexError):
         raise TraceFileError(p, 1, f"header must be 'N alphabet_size', got {header.strip()!r}") from None
     seen: set[str] = set()
+    ok: set[str] = set()
     n = 0
     for lineno, raw in enumerate(fh, start=2):
         line = raw.strip()
@@ -131,7 +150,7 @@ def _iter_abbadingo(p: Path, fh) -> Iterator[Trace]:
         syms = parts[2:]
         if length != len(syms):
             raise TraceFileError(p, lineno, f"length field says {length} but the line has {len(syms)} symbols")
-        _check_symbols(p, lineno, syms)
+        _check_symbols(p, lineno, syms, ok)
         seen.update(syms)
         if len(seen) > alpha:
             raise TraceFileError(p, lineno, f"more than alphabet_size={alpha} distinct symbols")
@@ -153,8 +172,9 @@ def write_traces(path: str | Path, traces: Iterable[Sequence[str]], fmt: TraceFo
     p = Path(path)
     fmt = TraceFormat(fmt) if fmt is not None else guess_format(p)
     traces = [list(t) for t in traces]
+    ok: set[str] = set()
     for i, t in enumerate(traces):
-        _check_symbols(p, i + 1, t)
+        _check_symbols(p, i + 1, t, ok)
         if fmt is TraceFormat.text and not t:
             raise TraceFileError(p, i + 1, "the text format cannot hold an empty trace")
     with atomic_path(p) as tmp, open(tmp, "w", encoding="utf-8") as fh:

@@ -61,14 +61,18 @@ def main(seeds=(0, 1, 2)) -> dict:
     fixed = [r for r in res if r["fixed_horizon"]]
     var = [r for r in res if not r["fixed_horizon"]]
     f_steps, f_secs, f_stay = _median(r["first_steps"] for r in fixed), _median(r["first_seconds"] for r in fixed), _median(r["stays_from_steps"] for r in fixed)
-    print(
-        f"[gail] fixed horizon: median {f_steps:,.0f} steps / {f_secs:.1f}s to first reach 90% of expert return, "
-        f"staying from {f_stay:,.0f} steps (target <= 100k); final success "
-        f"{', '.join(f'{r['final_success']:.0%}' for r in fixed)} | variable horizon (earlier study): final success "
-        f"{', '.join(f'{r['final_success']:.0%}' for r in var)}"
-        if f_steps is not None else f"[gail] fixed horizon never reached 90% of the expert return: {fixed}",
-        flush=True,
-    )
+    fixed_succ = ", ".join(f"{r['final_success']:.0%}" for r in fixed)
+    var_succ = ", ".join(f"{r['final_success']:.0%}" for r in var)
+    if f_steps is None:
+        print(f"[gail] fixed horizon never reached 90% of the expert return: {fixed}", flush=True)
+    else:
+        stay = "never stays" if f_stay is None else f"staying from {f_stay:,.0f} steps"
+        print(
+            f"[gail] fixed horizon: median {f_steps:,.0f} steps / {f_secs:.1f}s to first reach 90% of expert return, "
+            f"{stay} (median; target <= 100k); final success {fixed_succ} | variable horizon (earlier study): "
+            f"final success {var_succ}",
+            flush=True,
+        )
     return {"fixed": fixed, "variable": var}
 
 

@@ -86,16 +86,16 @@ def plot_pdfa(pdfa, out: Path, title: str = "learned PDFA") -> Path:
             q2 = int(pdfa.delta[q, x])
             g.add_edge(q, q2)
             labels.setdefault((q, q2), []).append(f"{pdfa.alphabet[x]} {pdfa.P[q, x]:.2f}")
-    try:
-        pos = nx.bfs_layout(nx.Graph(g), pdfa.q0) if hasattr(nx, "bfs_layout") else nx.spring_layout(g, seed=0)
-    except Exception:
-        pos = nx.spring_layout(g, seed=0)
-    fig, ax = plt.subplots(figsize=(max(6, 0.9 * pdfa.n_states), 4))
+    # States on a circle in index order (ALERGIA numbers them breadth-first), so that
+    # forward chains run round the circle and loops show as chords and self-loops.
+    pos = nx.circular_layout(sorted(g.nodes))
+    side = max(6.0, 0.6 * pdfa.n_states)
+    fig, ax = plt.subplots(figsize=(side, side))
     colours = ["gold" if q == pdfa.q0 else ("lightgreen" if pdfa.F[q] > 0 else "lightgrey") for q in g.nodes]
     nx.draw_networkx_nodes(g, pos, node_color=colours, node_size=700, ax=ax)
     nx.draw_networkx_labels(g, pos, {q: f"q{q}\nF={pdfa.F[q]:.2f}" for q in g.nodes}, font_size=7, ax=ax)
     nx.draw_networkx_edges(g, pos, ax=ax, arrows=True, connectionstyle="arc3,rad=0.15", node_size=700)
-    nx.draw_networkx_edge_labels(g, pos, {k: "\n".join(v) for k, v in labels.items()}, font_size=6, ax=ax)
+    nx.draw_networkx_edge_labels(g, pos, {k: "\n".join(v) for k, v in labels.items()}, font_size=7, ax=ax, label_pos=0.4)
     ax.set_title(title + " (gold: initial, green: can stop)")
     ax.axis("off")
     return _save(fig, out)

@@ -1,0 +1,56 @@
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from lfd.cli import app
+
+runner = CliRunner()
+
+
+@pytest.mark.parametrize(
+    "name, content, needle",
+    [
+        ("bad.jsonl", '["a"]\n\n["b"]\n', "bad.jsonl:2: empty line where a trace is required"),
+        ("bad.abbadingo", "2 2\n1 2 a b\n1 3 a\n", "bad.abbadingo:3: length field says 3 but the line has 1 symbols"),
+        ("bad2.abbadingo", "3 2\n1 1 a\n", "bad2.abbadingo:1: header says 3 traces but the file has 1"),
+        ("empty.txt", "", "empty.txt: no traces (the file is empty)"),
+    ],
+)
+def test_bad_trace_files_give_one_line(tmp_path, name, content, needle):
+    p = tmp_path / name
+    p.write_text(content)
+    r = runner.invoke(app, ["spec", "learn", str(p), "--out", str(tmp_path / "s.json")])
+    assert r.exit_code == 2
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and needle in lines[0], r.stderr
+    assert "Traceback" not in r.output
+    assert not (tmp_path / "s.json").exists()
+
+
+def test_learn_show_sample_score(tmp_path):
+    t = tmp_path / "t.txt"
+    t.write_text("empty empty atGoal\nempty atGoal\nempty empty empty atGoal\n")
+    r = runner.invoke(app, ["spec", "learn", str(t), "--format", "text", "--out", str(tmp_path / "s.json"), "--json", "--dot", str(tmp_path / "s.dot")])
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["alphabet"] == ["atGoal", "empty"]
+    assert (tmp_path / "s.dot").read_text().startswith("digraph")
+    r = runner.invoke(app, ["spec", "show", str(tmp_path / "s.json"), "--json"])
+    assert json.loads(r.stdout)["most_likely"][0]["trace"] == ["empty", "atGoal"]
+    r1 = runner.invoke(app, ["spec", "sample", str(tmp_path / "s.json"), "-n", "5", "--seed", "3"])
+    r2 = runner.invoke(app, ["spec", "sample", str(tmp_path / "s.json"), "-n", "5", "--seed", "3"])
+    assert r1.stdout == r2.stdout and len(r1.stdout.splitlines()) == 5
+    r = runner.invoke(app, ["spec", "score", str(tmp_path / "s.json"), str(t), "--format", "text"])
+    probs = [float(x) for x in r.stdout.split()]
+    assert len(probs) == 3 and probs[1] == pytest.approx(0.5)  # input order kept
+    t2 = tmp_path / "u.txt"
+    t2.write_text("empty lava\n")
+    r = runner.invoke(app, ["spec", "score", str(tmp_path / "s.json"), str(t2), "--log"])
+    assert r.stdout.strip() == "-inf"
+
+
+def test_render_gif(tmp_path):
+    out = tmp_path / "o.gif"
+    r = runner.invoke(app, ["render", "oracle:SlipperyDistShift1-v0", "--env", "SlipperyDistShift1-v0", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    assert out.read_bytes()[:3] == b"GIF"

@@ -46,7 +46,11 @@ def test_second_run_reuses_artifacts(tiny_run):
     r = CliRunner().invoke(app, ["compare", "--tiny", "--seeds", "2", "--out", str(out), "--json"])
     assert r.exit_code == 0, r.output
     second = json.loads(r.stdout)
-    assert second["rows"] == first["rows"]  # same seeds, cached artifacts: identical numbers
+
+    def numbers(rows):  # synthesis is re-run (it takes milliseconds), so its wall time differs
+        return [{k: v for k, v in row.items() if k != "wall_time_s"} for row in rows]
+
+    assert numbers(second["rows"]) == numbers(first["rows"])  # same seeds, cached artifacts: identical numbers
     assert second["wall_time_s"] < first["wall_time_s"]
 
 

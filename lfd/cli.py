@@ -42,17 +42,7 @@ app.command("compare")(compare)
 app.command("render")(render)
 
 
-class CLIError(Exception):
-    """An error to print as one line, with exit code 2."""
-
-
-def fail(msg: str) -> None:
-    typer.secho(f"error: {msg}", err=True, fg=typer.colors.RED)
-    raise typer.Exit(2)
-
-
-def emit_json(obj) -> None:
-    typer.echo(json.dumps(obj, indent=2))
+from lfd.cli_util import emit_json, fail  # noqa: E402
 
 
 def _mdp(env_id: str):

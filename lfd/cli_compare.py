@@ -8,12 +8,11 @@ from typing import Optional
 
 import typer
 
+from lfd.cli_util import emit_json, fail
+
 from lfd.progress import progress_bar
 
 
-def _fail(msg: str):
-    typer.secho(f"error: {msg}", err=True, fg=typer.colors.RED)
-    raise typer.Exit(2)
 
 
 def compare_config(seeds: int, seed: int, tiny: bool, gail_timesteps: Optional[int], episodes: Optional[int], workers: int, train_env: Optional[list[str]]):
@@ -78,6 +77,6 @@ def render(
         envs.make_mdp(env_id)
         pol = load_policy(policy)
     except (FileNotFoundError, ValueError, PDFAError, KeyError) as e:
-        _fail(str(e).strip("'\""))
+        fail(str(e).strip("'\""))
     render_gif(pol, env_id, out, seed=seed)
     typer.echo(f"wrote {out}")

@@ -8,19 +8,14 @@ from typing import Optional
 
 import typer
 
+from lfd.cli_util import emit_json, fail
+
 from lfd.progress import progress_bar
 
 expert_app = typer.Typer(no_args_is_help=True, help="Train and inspect experts.")
 demos_app = typer.Typer(no_args_is_help=True, help="Record demonstrations.")
 
 
-def _fail(msg: str):
-    typer.secho(f"error: {msg}", err=True, fg=typer.colors.RED)
-    raise typer.Exit(2)
-
-
-def _emit(obj) -> None:
-    typer.echo(json.dumps(obj, indent=2))
 
 
 @expert_app.command("train")
@@ -41,14 +36,14 @@ def train(
         p = Preset(preset)
         envs.make_mdp(env_id)
     except ValueError:
-        _fail(f"--preset must be one of {', '.join(x.value for x in Preset)}, got {preset!r}")
+        fail(f"--preset must be one of {', '.join(x.value for x in Preset)}, got {preset!r}")
     except (KeyError, envs.LayoutError) as e:
-        _fail(str(e).strip("'\""))
+        fail(str(e).strip("'\""))
     total = timesteps or PRESETS[p].total_timesteps
     with progress_bar(f"PPO {env_id}", total) as bar:
         m = train_expert(env_id, out, preset=p, timesteps=timesteps, seed=seed, resume=resume, progress=bar)
     if json_:
-        _emit(m)
+        emit_json(m)
         return
     typer.echo(
         f"expert -> {out}: {m['timesteps']} steps in {m['wall_time_s']:.1f}s; exact value {m['exact_value']:.4f} "
@@ -74,20 +69,20 @@ def record(
 
     if expert == "oracle":
         if env_id is None:
-            _fail("'oracle' needs --env ENV_ID")
+            fail("'oracle' needs --env ENV_ID")
         try:
             policy = oracle_policy(envs.make_mdp(env_id))
         except (KeyError, envs.LayoutError) as e:
-            _fail(str(e).strip("'\""))
+            fail(str(e).strip("'\""))
     else:
         d = Path(expert)
         mp = d / METRICS_FILE
         if not mp.exists():
-            _fail(f"{d}: not an expert directory (no {METRICS_FILE}); train one with `lfd expert train`")
+            fail(f"{d}: not an expert directory (no {METRICS_FILE}); train one with `lfd expert train`")
         env_id = env_id or json.loads(mp.read_text())["env_id"]
         policy = load_expert(d)
     if n < 1:
-        _fail(f"--n must be at least 1, got {n}")
+        fail(f"--n must be at least 1, got {n}")
     with progress_bar(f"demos {env_id}", n) as bar:
         demos = record_demos(policy, env_id, n=n, seed=seed, progress=bar)
     save_demos(demos, out)
@@ -99,7 +94,7 @@ def record(
         "files": ["trajectories/", "traces.jsonl", "traces.abbadingo", "meta.json"],
     }
     if json_:
-        _emit(info)
+        emit_json(info)
         return
     typer.echo(f"recorded {n} demonstrations of {policy.name} on {env_id} -> {out} "
                f"(success {info['success_rate']:.0%}, mean return {info['mean_return']:.4f}, mean length {info['mean_length']:.1f})")

@@ -8,6 +8,8 @@ from typing import Optional
 
 import typer
 
+from lfd.cli_util import fail
+
 from lfd.progress import progress_bar
 
 
@@ -28,10 +30,6 @@ def imitate(
     import envs
     from lfd.demos import DemosError, load_demos
     from lfd.imitate import Method, run_imitation
-
-    def fail(msg):
-        typer.secho(f"error: {msg}", err=True, fg=typer.colors.RED)
-        raise typer.Exit(2)
 
     try:
         m = Method(method)

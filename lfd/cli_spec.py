@@ -10,29 +10,28 @@ from typing import Optional
 import numpy as np
 import typer
 
+from lfd.cli_util import emit_json, fail
+
 from automata import Algo, PDFA, PDFAError, TraceFileError, TraceFormat, learn_pdfa, read_traces, write_traces
 from automata.atomic import write_text_atomic
 
 spec_app = typer.Typer(no_args_is_help=True, help="Learn specifications (PDFAs) from label traces.")
 
 
-def _fail(msg: str):
-    typer.secho(f"error: {msg}", err=True, fg=typer.colors.RED)
-    raise typer.Exit(2)
 
 
 def _load(spec: Path) -> PDFA:
     try:
         return PDFA.load(spec)
     except PDFAError as e:
-        _fail(str(e))
+        fail(str(e))
 
 
 def _read(traces: Path, fmt: Optional[TraceFormat]):
     try:
         return read_traces(traces, fmt)
     except TraceFileError as e:
-        _fail(str(e))
+        fail(str(e))
 
 
 def summary(A: PDFA, top: int = 5) -> dict:
@@ -60,7 +59,7 @@ def learn(
     """Learn a PDFA from a trace file."""
     data = _read(traces, fmt)
     if not 0.0 <= holdout < 1.0:
-        _fail(f"--holdout must be in [0, 1), got {holdout}")
+        fail(f"--holdout must be in [0, 1), got {holdout}")
     held: list = []
     if holdout > 0:
         perm = np.random.default_rng(seed).permutation(len(data))
@@ -71,7 +70,7 @@ def learn(
     try:
         A = learn_pdfa(data, algo=algo, eps=eps)
     except ValueError as e:
-        _fail(f"{traces}: {e}")
+        fail(f"{traces}: {e}")
     secs = time.perf_counter() - t0
     A.save(out)
     png = A.write_dot(dot, png=True) if dot else None
@@ -82,8 +81,6 @@ def learn(
         info["heldout_perplexity"] = ppl if math.isfinite(ppl) else None
         info["heldout_rejected"] = int(np.isinf(A.log_prob(held)).sum())
     if json_:
-        from lfd.cli import emit_json
-
         emit_json(info)
         return
     typer.echo(f"learned {A.n_states} states over {list(A.alphabet)} from {len(data)} traces in {secs:.2f}s -> {out}")
@@ -99,8 +96,6 @@ def show(spec: Path, top: int = typer.Option(5, "--top"), json_: bool = typer.Op
     A = _load(spec)
     s = summary(A, top)
     if json_:
-        from lfd.cli import emit_json
-
         emit_json(s)
         return
     typer.echo(f"{spec}: {s['n_states']} states, {s['n_transitions']} transitions, {s['stopping_states']} can stop")
@@ -126,7 +121,7 @@ def sample(
     try:
         traces = A.sample(n, np.random.default_rng(seed))
     except PDFAError as e:
-        _fail(f"{spec}: {e}")
+        fail(f"{spec}: {e}")
     if out is not None:
         write_traces(out, traces, fmt)
         typer.echo(f"wrote {n} traces to {out}")

@@ -9,12 +9,11 @@ from typing import Optional
 
 import typer
 
+from lfd.cli_util import emit_json, fail
+
 from lfd.progress import progress_bar
 
 
-def _fail(msg: str):
-    typer.secho(f"error: {msg}", err=True, fg=typer.colors.RED)
-    raise typer.Exit(2)
 
 
 def synth(
@@ -39,20 +38,20 @@ def synth(
     try:
         obj = Objective(objective)
     except ValueError:
-        _fail(f"--objective must be likelihood or reach, got {objective!r}")
+        fail(f"--objective must be likelihood or reach, got {objective!r}")
     try:
         mdp = envs.make_mdp(env_id)
     except (KeyError, envs.LayoutError) as e:
-        _fail(str(e).strip("'\""))
+        fail(str(e).strip("'\""))
     try:
         pdfa = PDFA.load(spec)
     except PDFAError as e:
-        _fail(str(e))
+        fail(str(e))
     t0 = time.perf_counter()
     try:
         syn = synthesize(mdp, pdfa, obj, horizon=horizon, tol=tol, max_iter=max_iter, env=env_id)
     except ProductError as e:
-        _fail(f"{spec}: {e}")
+        fail(f"{spec}: {e}")
     secs = time.perf_counter() - t0
     syn.policy.meta.update(spec=str(spec))
     syn.policy.save(out)
@@ -67,7 +66,7 @@ def synth(
             product_to_dot(syn.product, export_dot)
             info["dot"] = str(export_dot)
         except ValueError as e:
-            _fail(str(e))
+            fail(str(e))
     if json_:
         typer.echo(json.dumps(info, indent=2))
         return
@@ -96,7 +95,7 @@ def evaluate_cmd(
         pol = load_policy(policy)
         envs.make_mdp(env_id)
     except (FileNotFoundError, ValueError, PDFAError, KeyError) as e:
-        _fail(str(e).strip("'\""))
+        fail(str(e).strip("'\""))
     with progress_bar(f"evaluate {getattr(pol, 'name', 'policy')}", episodes) as bar:
         res = evaluate(pol, env_id, episodes=episodes, seed=seed, progress=bar)
     d = res.to_dict()

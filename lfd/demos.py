@@ -31,6 +31,7 @@ import envs
 from automata import TraceFormat, write_traces
 from automata.atomic import write_json_atomic
 from envs import CompactObsWrapper
+from lfd.rollout import run_episode
 
 META, TRAJ_DIR, JSONL, ABBADINGO = "meta.json", "trajectories", "traces.jsonl", "traces.abbadingo"
 
@@ -101,22 +102,11 @@ def record_demos(
     env = CompactObsWrapper(envs.make_env(env_id))
     S, A, R, L = [], [], [], []
     for i in range(n):
-        obs, info = env.reset(seed=seed + i)
-        policy.reset(seed + i)
-        states, acts, rews, labels = [info["state"]], [], [], [info["label"]]
-        t, done = 0, False
-        while not done:
-            a = policy.act(obs, info, t)
-            obs, r, term, trunc, info = env.step(a)
-            states.append(info["state"])
-            acts.append(a)
-            rews.append(r)
-            labels.append(info["label"])
-            t, done = t + 1, term or trunc
-        S.append(np.array(states, dtype=np.int64))
-        A.append(np.array(acts, dtype=np.int64))
-        R.append(np.array(rews, dtype=np.float32))
-        L.append(labels)
+        ep = run_episode(env, policy, seed + i)
+        S.append(np.array(ep.states, dtype=np.int64))
+        A.append(np.array(ep.actions, dtype=np.int64))
+        R.append(np.array(ep.rewards, dtype=np.float32))
+        L.append(ep.labels)
         if progress is not None:
             progress(i + 1)
     meta = {"env_id": env_id, "n": n, "seed": seed, "policy": getattr(policy, "name", type(policy).__name__)}

@@ -11,6 +11,7 @@ import numpy as np
 
 import envs
 from envs import CompactObsWrapper
+from lfd.rollout import run_episode
 
 log = logging.getLogger(__name__)
 
@@ -61,17 +62,11 @@ def evaluate(
     goal = np.zeros(episodes, dtype=bool)
     lava = np.zeros(episodes, dtype=bool)
     for i in range(episodes):
-        obs, info = genv.reset(seed=seed + i)
-        policy.reset(seed + i)
-        t, done = 0, False
-        while not done:
-            obs, r, term, trunc, info = genv.step(policy.act(obs, info, t))
-            rets[i] += r
-            t += 1
-            done = term or trunc
-        steps[i] = t
-        goal[i] = info["label"] == "atGoal"
-        lava[i] = info["label"] == "lava"
+        ep = run_episode(genv, policy, seed + i)
+        rets[i] = ep.total_return
+        steps[i] = len(ep.actions)
+        goal[i] = ep.labels[-1] == "atGoal"
+        lava[i] = ep.labels[-1] == "lava"
         if progress is not None:
             progress(i + 1)
     exact = policy.exact_value(mdp) if hasattr(policy, "exact_value") else None

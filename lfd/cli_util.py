@@ -1,0 +1,17 @@
+"""Helpers shared by the ``lfd`` CLI modules."""
+
+from __future__ import annotations
+
+import json
+
+import typer
+
+
+def fail(msg: str):
+    """Print ``error: msg`` on stderr as one line and exit with code 2 (no traceback)."""
+    typer.secho(f"error: {msg}", err=True, fg=typer.colors.RED)
+    raise typer.Exit(2)
+
+
+def emit_json(obj) -> None:
+    typer.echo(json.dumps(obj, indent=2))

@@ -38,8 +38,8 @@ log = logging.getLogger(__name__)
 
 METHODS = ("expert", "gail", "mce-irl", "bc", "synthesis-likelihood", "synthesis-reach")
 COLUMNS = [
-    "method", "train_env", "eval_env", "seed", "mean_return", "return_se", "success_rate", "lava_rate", "mean_steps",
-    "exact_value", "optimal_value", "env_interactions", "demonstrations", "wall_time_s",
+    "method", "train_env", "eval_env", "seed", "episodes", "mean_return", "return_se", "success_rate", "lava_rate",
+    "mean_steps", "exact_value", "optimal_value", "env_interactions", "demonstrations", "wall_time_s",
 ]
 
 
@@ -80,7 +80,7 @@ def _eval_row(policy, method: str, train_env: str, eval_env: str, seed: int, cfg
         ev = evaluate(policy, eval_env, episodes=cfg.eval_episodes, seed=20_000 + seed)
         hit = ev.to_dict()
         write_json_atomic(cache, hit)
-    row = {k: hit.get(k) for k in ("mean_return", "return_se", "success_rate", "lava_rate", "mean_steps", "exact_value", "optimal_value")}
+    row = {k: hit.get(k) for k in ("mean_return", "return_se", "success_rate", "lava_rate", "mean_steps", "exact_value", "optimal_value", "episodes")}
     return {"method": method, "train_env": train_env, "eval_env": eval_env, "seed": seed, **row, **info}
 
 
@@ -219,16 +219,25 @@ def _write_csv(path: Path, rows: list[dict], columns: list[str] | None = None) -
         w.writerows(rows)
 
 
+def pooled_se(means: list[float], ses: list[float], n: int) -> float:
+    """Standard error of the mean return over all ``k * n`` episodes of ``k`` seeds with
+    ``n`` episodes each: the pooled variance includes the spread between seeds."""
+    m = np.asarray(means, dtype=float)
+    var = np.asarray(ses, dtype=float) ** 2 * n * (n - 1) / n  # per-seed variance (ddof 0)
+    pooled = float(np.mean(var + (m - m.mean()) ** 2))
+    return float(np.sqrt(pooled / (len(m) * n - 1))) if len(m) * n > 1 else 0.0
+
+
 def aggregate(rows: list[dict]) -> list[dict]:
-    """Mean over seeds per (method, train_env, eval_env); the standard error of the mean
-    return pools the episodes of all seeds."""
+    """Mean over seeds per (method, train_env, eval_env); the standard error is that of the
+    mean over all episodes of all seeds (:func:`pooled_se`), so a failing seed shows."""
     groups: dict[tuple, list[dict]] = {}
     for r in rows:
         groups.setdefault((r["train_env"], r["eval_env"], r["method"]), []).append(r)
     out = []
     for (tr, ev, m), rs in groups.items():
         k = len(rs)
-        se = float(np.sqrt(sum(r["return_se"] ** 2 for r in rs)) / k)
+        se = pooled_se([r["mean_return"] for r in rs], [r["return_se"] for r in rs], int(rs[0]["episodes"]))
         out.append({
             "method": m, "train_env": tr, "eval_env": ev, "seeds": k,
             "mean_return": float(np.mean([r["mean_return"] for r in rs])), "return_se": se,

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass, field
-from typing import Union
 
 import numpy as np
 import scipy.sparse as sp
@@ -34,8 +33,6 @@ LEFT, RIGHT, FORWARD = 0, 1, 2
 ACTION_NAMES = ("left", "right", "forward")
 N_ACTIONS = 3
 DIR_VEC = np.array([(1, 0), (0, 1), (-1, 0), (0, -1)], dtype=np.int64)  # MiniGrid DIR_TO_VEC
-
-Policy = Union[np.ndarray]
 
 
 class ModelError(ValueError):

@@ -6,9 +6,7 @@ random numbers takes ``--seed``.
 
 from __future__ import annotations
 
-import json
 import logging
-import sys
 from pathlib import Path
 from typing import Optional
 
@@ -42,20 +40,11 @@ app.command("compare")(compare)
 app.command("render")(render)
 
 
-from lfd.cli_util import emit_json, fail  # noqa: E402
-
-
-def _mdp(env_id: str):
-    import envs
-
-    try:
-        return envs.make_mdp(env_id)
-    except (KeyError, envs.LayoutError, envs.ModelError) as e:
-        fail(str(e).strip("'\""))
+from lfd.cli_util import emit_json, mdp_or_fail  # noqa: E402
 
 
 def env_summary(env_id: str) -> dict:
-    mdp = _mdp(env_id)
+    mdp = mdp_or_fail(env_id)
     import envs
 
     kw = envs.resolve(env_id)
@@ -93,7 +82,7 @@ def env_show(
     png: Optional[Path] = typer.Option(None, "--png", help="also write a picture (MiniGrid's rendering)"),
 ) -> None:
     """Draw the layout (ASCII; ``--png`` for a picture)."""
-    mdp = _mdp(env_id)
+    mdp = mdp_or_fail(env_id)
     typer.echo(mdp.layout.to_ascii())
     typer.echo("# wall  . floor  G goal  L lava  >v<^ agent  a-z waypoint")
     if png is not None:

@@ -8,7 +8,7 @@ from typing import Optional
 
 import typer
 
-from lfd.cli_util import emit_json, fail
+from lfd.cli_util import fail, mdp_or_fail
 
 from lfd.progress import progress_bar
 
@@ -68,13 +68,12 @@ def render(
     replan: Optional[Path] = typer.Option(None, "--replan", help="a spec.json: synthesize for --env from it instead of loading POLICY"),
 ) -> None:
     """Make a GIF of one episode of a policy (MiniGrid's rgb_array rendering)."""
-    import envs
     from automata import PDFAError
     from lfd.policies import load_policy
     from lfd.render import render_gif
 
+    mdp_or_fail(env_id)
     try:
-        envs.make_mdp(env_id)
         pol = load_policy(policy)
     except (FileNotFoundError, ValueError, PDFAError, KeyError) as e:
         fail(str(e).strip("'\""))

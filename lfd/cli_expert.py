@@ -8,7 +8,7 @@ from typing import Optional
 
 import typer
 
-from lfd.cli_util import emit_json, fail
+from lfd.cli_util import emit_json, fail, mdp_or_fail
 
 from lfd.progress import progress_bar
 
@@ -30,15 +30,12 @@ def train(
 ) -> None:
     """Train a PPO expert on the fast tabular vector env."""
     from lfd.expert import PRESETS, Preset, train_expert
-    import envs
 
     try:
         p = Preset(preset)
-        envs.make_mdp(env_id)
     except ValueError:
         fail(f"--preset must be one of {', '.join(x.value for x in Preset)}, got {preset!r}")
-    except (KeyError, envs.LayoutError) as e:
-        fail(str(e).strip("'\""))
+    mdp_or_fail(env_id)
     total = timesteps or PRESETS[p].total_timesteps
     with progress_bar(f"PPO {env_id}", total) as bar:
         m = train_expert(env_id, out, preset=p, timesteps=timesteps, seed=seed, resume=resume, progress=bar)
@@ -62,7 +59,6 @@ def record(
     json_: bool = typer.Option(False, "--json"),
 ) -> None:
     """Record N demonstrations in imitation's format, JSON Lines and Abbadingo."""
-    import envs
     from lfd.demos import record_demos, save_demos
     from lfd.expert import METRICS_FILE, load_expert
     from lfd.policies import oracle_policy
@@ -70,10 +66,7 @@ def record(
     if expert == "oracle":
         if env_id is None:
             fail("'oracle' needs --env ENV_ID")
-        try:
-            policy = oracle_policy(envs.make_mdp(env_id))
-        except (KeyError, envs.LayoutError) as e:
-            fail(str(e).strip("'\""))
+        policy = oracle_policy(mdp_or_fail(env_id))
     else:
         d = Path(expert)
         mp = d / METRICS_FILE

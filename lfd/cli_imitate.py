@@ -8,7 +8,7 @@ from typing import Optional
 
 import typer
 
-from lfd.cli_util import fail
+from lfd.cli_util import fail, mdp_or_fail
 
 from lfd.progress import progress_bar
 
@@ -27,7 +27,6 @@ def imitate(
     json_: bool = typer.Option(False, "--json"),
 ) -> None:
     """Learn a policy from demonstrations with GAIL, MaxEnt IRL (MCE-IRL) or BC."""
-    import envs
     from lfd.demos import DemosError, load_demos
     from lfd.imitate import Method, run_imitation
 
@@ -37,10 +36,10 @@ def imitate(
         fail(f"method must be gail, mce-irl or bc, got {method!r}")
     if reward not in ("linear", "mlp"):
         fail(f"--reward must be linear or mlp, got {reward!r}")
+    mdp_or_fail(env_id)
     try:
-        envs.make_mdp(env_id)
         demos = load_demos(demos_dir, env_id=env_id)
-    except (KeyError, envs.LayoutError, DemosError) as e:
+    except DemosError as e:
         fail(str(e).strip("'\""))
     total = timesteps or 300_000
     with progress_bar(f"{m.value} {env_id}", total) as bar:

@@ -103,7 +103,7 @@ def show(spec: Path, top: int = typer.Option(5, "--top"), json_: bool = typer.Op
     for q in range(A.n_states):
         em = ", ".join(f"{A.alphabet[x]} {A.P[q, x]:.3g} -> q{A.delta[q, x]}" for x in np.flatnonzero(A.P[q] > 0))
         typer.echo(f"  q{q}{' (initial)' if q == A.q0 else ''}: stop {A.F[q]:.3g}; {em}")
-    typer.echo(f"most likely traces:")
+    typer.echo("most likely traces:")
     for row in s["most_likely"]:
         typer.echo(f"  {row['prob']:.4f}  {' '.join(row['trace']) or '(empty)'}")
 

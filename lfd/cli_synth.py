@@ -9,7 +9,7 @@ from typing import Optional
 
 import typer
 
-from lfd.cli_util import emit_json, fail
+from lfd.cli_util import fail, mdp_or_fail
 
 from lfd.progress import progress_bar
 
@@ -30,7 +30,6 @@ def synth(
     json_: bool = typer.Option(False, "--json"),
 ) -> None:
     """Compose the MDP with a PDFA and synthesize a policy by value iteration."""
-    import envs
     from automata import PDFA, PDFAError
     from synthesis import Objective, ProductError, synthesize
     from synthesis.export import product_to_dot, to_prism
@@ -39,10 +38,7 @@ def synth(
         obj = Objective(objective)
     except ValueError:
         fail(f"--objective must be likelihood or reach, got {objective!r}")
-    try:
-        mdp = envs.make_mdp(env_id)
-    except (KeyError, envs.LayoutError) as e:
-        fail(str(e).strip("'\""))
+    mdp = mdp_or_fail(env_id)
     try:
         pdfa = PDFA.load(spec)
     except PDFAError as e:
@@ -86,14 +82,13 @@ def evaluate_cmd(
     json_: bool = typer.Option(False, "--json"),
 ) -> None:
     """Monte Carlo evaluation in the MiniGrid env (and the exact value where there is one)."""
-    import envs
     from automata import PDFAError
     from lfd.evaluate import evaluate
     from lfd.policies import load_policy
 
+    mdp_or_fail(env_id)
     try:
         pol = load_policy(policy)
-        envs.make_mdp(env_id)
     except (FileNotFoundError, ValueError, PDFAError, KeyError) as e:
         fail(str(e).strip("'\""))
     with progress_bar(f"evaluate {getattr(pol, 'name', 'policy')}", episodes) as bar:

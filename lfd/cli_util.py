@@ -13,5 +13,15 @@ def fail(msg: str):
     raise typer.Exit(2)
 
 
+def mdp_or_fail(env_id: str):
+    """The exact model of an env id or layout file, or one error line and exit code 2."""
+    import envs
+
+    try:
+        return envs.make_mdp(env_id)
+    except (KeyError, envs.LayoutError, envs.ModelError) as e:
+        fail(str(e).strip("'\""))
+
+
 def emit_json(obj) -> None:
     typer.echo(json.dumps(obj, indent=2))

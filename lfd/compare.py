@@ -22,10 +22,9 @@ import dataclasses
 import hashlib
 import json
 import logging
-import shutil
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Optional
 
@@ -92,14 +91,13 @@ def run_pipeline(train_env: str, seed: int, cfg: CompareConfig, root: str | Path
     from lfd.demos import load_demos, record_demos, save_demos
     from lfd.expert import load_expert, train_expert
     from lfd.imitate import run_imitation
-    from lfd.policies import TabularPolicy, load_policy
+    from lfd.policies import load_policy
     from synthesis import synthesize
 
     torch.set_num_threads(1)
     d = Path(root) / train_env / f"seed{seed}"
     d.mkdir(parents=True, exist_ok=True)
     rows: list[dict] = []
-    mdp = envs.make_mdp(train_env)
 
     # 1. expert
     if _cached(d / "expert" / "metrics.json") is None:

@@ -27,7 +27,6 @@ from enum import Enum
 from pathlib import Path
 from typing import Callable, Optional
 
-import numpy as np
 
 import envs
 from automata.atomic import atomic_path, write_json_atomic

@@ -45,7 +45,7 @@ def _rows(product: ProductMDP):
 
 def to_prism(product: ProductMDP, path: str | Path, horizon: int | None = None) -> Path:
     """Write the PRISM model to ``path`` and its property to ``path`` with suffix ``.props``."""
-    N, A = product.n_states, product.n_actions
+    N = product.n_states
     p = Path(path)
     with atomic_path(p) as tmp, open(tmp, "w") as fh:
         fh.write(f"// product of an MDP ({product.n_mdp_states} states) and a PDFA ({product.n_pdfa_states} states)\n")

@@ -82,7 +82,6 @@ def test_alphabet_check():
 
 def test_learning_on_expert_demonstrations(oracle_demos):
     """The PDFA from 100 expert traces rules out lava and accepts every demonstration."""
-    import itertools
 
     A = learn_pdfa(oracle_demos.traces, eps=0.05, alphabet=("empty", "atGoal", "lava"))
     assert np.isfinite(A.log_prob(oracle_demos.traces)).all()

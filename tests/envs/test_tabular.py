@@ -7,7 +7,6 @@ from scipy import stats
 
 import envs
 from envs import ModelError, compile_mdp
-from envs.tabular import FORWARD
 
 
 def test_rows_sum_to_one(mdp1, mdp2):

@@ -70,7 +70,7 @@ def test_gail_smoke_and_resume(tmp_path, oracle_demos):
     rows = _read_curve(tmp_path / "g" / "curve.csv")
     assert [r["round"] for r in rows] == list(range(1, 13))
     # Another seed does not resume from this state: it starts over.
-    last3 = train_gail(oracle_demos, ENV, tmp_path / "g", cfg, seed=1)
+    train_gail(oracle_demos, ENV, tmp_path / "g", cfg, seed=1)
     assert [r["round"] for r in _read_curve(tmp_path / "g" / "curve.csv")] == list(range(1, 9))
 
 

@@ -1,5 +1,3 @@
-import math
-from functools import lru_cache
 
 import networkx as nx
 import numpy as np

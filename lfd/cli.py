@@ -6,41 +6,56 @@ random numbers takes ``--seed``.
 
 from __future__ import annotations
 
+import importlib
 import logging
 from pathlib import Path
 from typing import Optional
 
 import typer
+import typer.main
+from typer.core import TyperGroup
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, help="LfD and formal-synthesis workbench.")
+# Sub-commands by name: "module:attribute", a ``typer.Typer`` (a group) or a
+# command function. They are imported when used, so that ``lfd spec learn``
+# does not pay for building (or importing) every other command.
+LAZY_COMMANDS = {
+    "spec": "lfd.cli_spec:spec_app",
+    "expert": "lfd.cli_expert:expert_app",
+    "demos": "lfd.cli_expert:demos_app",
+    "synth": "lfd.cli_synth:synth",
+    "evaluate": "lfd.cli_synth:evaluate_cmd",
+    "imitate": "lfd.cli_imitate:imitate",
+    "compare": "lfd.cli_compare:compare",
+    "render": "lfd.cli_compare:render",
+}
+
+
+class LazyGroup(TyperGroup):
+    """The root group: eager commands first, then :data:`LAZY_COMMANDS`, loaded on first use."""
+
+    def list_commands(self, ctx) -> list[str]:
+        return [*super().list_commands(ctx), *LAZY_COMMANDS]
+
+    def get_command(self, ctx, name: str):
+        if name not in LAZY_COMMANDS or name in self.commands:
+            return super().get_command(ctx, name)
+        module, attr = LAZY_COMMANDS[name].split(":")
+        obj = getattr(importlib.import_module(module), attr)
+        holder = typer.Typer(add_completion=False)
+        if isinstance(obj, typer.Typer):
+            holder.add_typer(obj, name=name)
+        else:
+            holder.command(name)(obj)
+        cmd = self.commands[name] = typer.main.get_group(holder).commands[name]
+        return cmd
+
+
+app = typer.Typer(cls=LazyGroup, add_completion=False, no_args_is_help=True, help="LfD and formal-synthesis workbench.")
 env_app = typer.Typer(no_args_is_help=True, help="Inspect the gridworlds.")
 app.add_typer(env_app, name="env")
 
-from lfd.cli_spec import spec_app  # noqa: E402
 
-app.add_typer(spec_app, name="spec")
-
-from lfd.cli_expert import demos_app, expert_app  # noqa: E402
-
-app.add_typer(expert_app, name="expert")
-app.add_typer(demos_app, name="demos")
-
-from lfd.cli_synth import evaluate_cmd, synth  # noqa: E402
-
-app.command("synth")(synth)
-app.command("evaluate")(evaluate_cmd)
-
-from lfd.cli_imitate import imitate  # noqa: E402
-
-app.command("imitate")(imitate)
-
-from lfd.cli_compare import compare, render  # noqa: E402
-
-app.command("compare")(compare)
-app.command("render")(render)
-
-
-from lfd.cli_util import emit_json, mdp_or_fail  # noqa: E402
+from lfd.cli_util import emit_json, mdp_or_fail
 
 
 def env_summary(env_id: str) -> dict:

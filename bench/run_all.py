@@ -16,10 +16,11 @@ os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 import bench_env  # noqa: E402
 import bench_expert  # noqa: E402
 import bench_gail  # noqa: E402
+import bench_gail_lr  # noqa: E402
 import bench_spec  # noqa: E402
 import bench_synth  # noqa: E402
 
-BENCHES = {"env": bench_env.main, "spec": bench_spec.main, "synth": bench_synth.main, "expert": bench_expert.main, "gail": bench_gail.main}
+BENCHES = {"env": bench_env.main, "spec": bench_spec.main, "synth": bench_synth.main, "expert": bench_expert.main, "gail": bench_gail.main, "gail-lr": bench_gail_lr.main}
 
 
 def main() -> None:

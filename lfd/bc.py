@@ -11,6 +11,7 @@ maximum likelihood on the demonstrations' (observation, action) pairs.
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -76,7 +77,10 @@ def train_bc(demos: Demos, env_id: str, cfg: BCConfig = BCConfig(), seed: int = 
     pol = SB3Policy(_PolicyModel(trainer.policy), name="bc")
     curve = []
     for epoch in range(1, cfg.n_epochs + 1):
-        trainer.train(n_epochs=1, progress_bar=False)
+        with warnings.catch_warnings():
+            # imitation 1.0.1 logs its loss terms with float() on tensors that require grad.
+            warnings.filterwarnings("ignore", message="Converting a tensor with requires_grad=True to a scalar", category=UserWarning)
+            trainer.train(n_epochs=1, progress_bar=False)
         curve.append({"epoch": epoch, "true_return": pol.exact_value(mdp), "wall_time": time.perf_counter() - t0})
     secs = time.perf_counter() - t0
     return {"policy": pol, "seconds": secs, "curve": curve, "exact_value": pol.exact_value(mdp), "optimal_value": mdp.optimal_value}

@@ -60,11 +60,18 @@ class CompareConfig:
     workers: int = 2
 
     def key(self) -> str:
-        """A short hash of everything that changes the artifacts (not seeds or workers)."""
+        """A short hash of everything that changes the artifacts (not seeds or workers),
+        including the learners' default settings, so that changing one retrains."""
+        from lfd.bc import BCConfig
+        from lfd.expert import PRESETS, Preset
+        from lfd.gail import GAILConfig
+        from lfd.mce import MCEConfig
+
         d = asdict(self)
         for k in ("seeds", "workers", "train_envs", "eval_envs", "demo_sizes", "alergia_sweep"):
             d.pop(k)
-        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:10]
+        d["defaults"] = {"expert": asdict(PRESETS[Preset.fast]), "gail": asdict(GAILConfig()), "bc": asdict(BCConfig()), "mce-irl": asdict(MCEConfig())}
+        return hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()[:10]
 
 
 def _cached(path: Path):

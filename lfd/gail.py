@@ -23,7 +23,13 @@ random starts learned at ~130k steps and collapsed by 200k. The default
 therefore warm-starts the generator's policy with BC on the same demonstrations
 (``bc_init``; the PPO value function starts untrained) and then runs GAIL with
 ``ent_coef=0`` and lr 3e-4, which holds the expert's return to the end of the
-budget (``make bench`` and the slow tests measure it on 3 seeds).
+budget (``make bench`` and the slow tests measure it on 3 seeds). The
+generator's learning rate decays linearly to 0 over the budget
+(``lr_schedule="linear"``): adversarial training does not converge to a fixed
+point, and with a constant rate the greedy policy of a run that had held the
+expert's return for most of its budget could break in the last round (DistShift2,
+seed 0, 100k steps: success 1.0 from 26k to 96k steps, 0.0 at 98k;
+``make bench BENCH=gail-lr`` compares the two schedules).
 
 The discriminator (imitation's ``BasicRewardNet``) sees the compact observation
 and the one-hot action, with a ``RunningNorm`` input normalisation. Each round
@@ -44,7 +50,7 @@ import logging
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Callable, Optional
+from typing import Callable, Literal, Optional
 
 import numpy as np
 
@@ -54,6 +60,7 @@ from lfd.demos import Demos
 from lfd.policies import SB3Policy
 
 log = logging.getLogger(__name__)
+LRSchedule = Literal["constant", "linear"]
 
 
 @dataclass(frozen=True)
@@ -79,6 +86,7 @@ class GAILConfig:
     fixed_horizon: bool = True
     random_start: bool = False  # learner episodes start in random non-terminal states
     bc_init: bool = True  # warm-start the generator's policy with BC on the demonstrations
+    lr_schedule: LRSchedule = "linear"  # the generator's learning rate: constant, or linear decay to 0 over the budget
 
     @property
     def gen_train_timesteps(self) -> int:
@@ -121,6 +129,10 @@ def train_gail(
     from imitation.util import logger as imit_logger
     from imitation.util.networks import RunningNorm
     from stable_baselines3 import PPO
+    try:
+        from stable_baselines3.common.utils import ConstantSchedule
+    except ImportError:  # older stable-baselines3
+        from stable_baselines3.common.utils import get_schedule_fn as ConstantSchedule
     from torch.utils.tensorboard import SummaryWriter
 
     torch.set_num_threads(torch_threads)
@@ -169,6 +181,7 @@ def train_gail(
     tb = SummaryWriter(str(out / "tb"))
     t0 = time.perf_counter() - (curve_rows[-1]["wall_time"] if curve_rows else 0.0)
     for r in range(start_round, n_rounds):
+        gen.lr_schedule = ConstantSchedule(round_learning_rate(cfg, r, n_rounds))
         trainer.train_gen(cfg.gen_train_timesteps)
         stats: dict = {}
         for _ in range(cfg.n_disc_updates_per_round):
@@ -196,10 +209,19 @@ def train_gail(
     return curve_rows[-1]
 
 
+def round_learning_rate(cfg: GAILConfig, r: int, n_rounds: int) -> float:
+    """The generator's learning rate in round ``r`` (0-based) of ``n_rounds``."""
+    if cfg.lr_schedule == "linear":
+        return cfg.learning_rate * (1.0 - r / n_rounds)
+    return cfg.learning_rate
+
+
 def _cfg_json(cfg: GAILConfig) -> dict:
-    """The config as stored for resuming; the budget may grow between runs."""
+    """The config as stored for resuming. With a constant learning rate the budget
+    may grow between runs; a linear schedule depends on the budget, so it may not."""
     d = json.loads(json.dumps(asdict(cfg)))
-    d.pop("total_timesteps")
+    if cfg.lr_schedule == "constant":
+        d.pop("total_timesteps")
     return d
 
 

@@ -54,10 +54,11 @@ def test_mce_irl_reaches_95_percent_of_expert(tmp_path, demos_dir, mdp1):
 
 
 def test_gail_smoke_and_resume(tmp_path, oracle_demos):
-    """A short GAIL run writes its curve and checkpoint; a longer run resumes from it."""
+    """A short GAIL run writes its curve and checkpoint; with a constant learning rate
+    a larger budget resumes from it (the old rows are kept, wall times included)."""
     from lfd.gail import GAILConfig, train_gail, _read_curve
 
-    cfg = GAILConfig(total_timesteps=4096, n_steps=128, n_envs=4)
+    cfg = GAILConfig(total_timesteps=4096, n_steps=128, n_envs=4, lr_schedule="constant")
     last = train_gail(oracle_demos, ENV, tmp_path / "g", cfg, seed=0)
     assert last["timesteps"] == 4096
     rows = _read_curve(tmp_path / "g" / "curve.csv")
@@ -67,11 +68,38 @@ def test_gail_smoke_and_resume(tmp_path, oracle_demos):
     # A larger budget resumes from the checkpoint at round 8 and adds 4 rounds.
     last2 = train_gail(oracle_demos, ENV, tmp_path / "g", dataclasses.replace(cfg, total_timesteps=6144), seed=0)
     assert last2["timesteps"] == 6144
-    rows = _read_curve(tmp_path / "g" / "curve.csv")
-    assert [r["round"] for r in rows] == list(range(1, 13))
+    rows2 = _read_curve(tmp_path / "g" / "curve.csv")
+    assert [r["round"] for r in rows2] == list(range(1, 13))
+    assert rows2[:8] == rows
     # Another seed does not resume from this state: it starts over.
     train_gail(oracle_demos, ENV, tmp_path / "g", cfg, seed=1)
-    assert [r["round"] for r in _read_curve(tmp_path / "g" / "curve.csv")] == list(range(1, 9))
+    rows3 = _read_curve(tmp_path / "g" / "curve.csv")
+    assert [r["round"] for r in rows3] == list(range(1, 9)) and rows3[0] != rows[0]
+
+
+def test_gail_linear_schedule_resumes_only_the_same_budget(tmp_path, oracle_demos):
+    """The linear learning-rate schedule depends on the budget: an interrupted run
+    resumes from its last checkpoint, a different budget starts over."""
+    from lfd.gail import GAILConfig, round_learning_rate, train_gail, _read_curve
+
+    cfg = GAILConfig(total_timesteps=6144, n_steps=128, n_envs=4)
+    assert cfg.lr_schedule == "linear"
+    assert [round_learning_rate(cfg, r, 12) for r in (0, 6, 11)] == pytest.approx([3e-4, 1.5e-4, 2.5e-5])
+
+    def interrupt(done, total):
+        if done > 10 * 512:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        train_gail(oracle_demos, ENV, tmp_path / "g", cfg, seed=0, progress=interrupt)
+    before = _read_curve(tmp_path / "g" / "curve.csv")
+    assert [r["round"] for r in before] == list(range(1, 11))  # the checkpoint at round 10
+    train_gail(oracle_demos, ENV, tmp_path / "g", cfg, seed=0)
+    after = _read_curve(tmp_path / "g" / "curve.csv")
+    assert [r["round"] for r in after] == list(range(1, 13)) and after[:10] == before
+    train_gail(oracle_demos, ENV, tmp_path / "g", dataclasses.replace(cfg, total_timesteps=4096), seed=0)
+    again = _read_curve(tmp_path / "g" / "curve.csv")
+    assert [r["round"] for r in again] == list(range(1, 9)) and again[0]["wall_time"] != before[0]["wall_time"]
 
 
 @pytest.mark.slow

@@ -50,7 +50,7 @@ import logging
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Callable, Literal, Optional
+from typing import Callable, Literal, Optional, get_args
 
 import numpy as np
 
@@ -87,6 +87,10 @@ class GAILConfig:
     random_start: bool = False  # learner episodes start in random non-terminal states
     bc_init: bool = True  # warm-start the generator's policy with BC on the demonstrations
     lr_schedule: LRSchedule = "linear"  # the generator's learning rate: constant, or linear decay to 0 over the budget
+
+    def __post_init__(self) -> None:
+        if self.lr_schedule not in get_args(LRSchedule):
+            raise ValueError(f"lr_schedule must be one of {get_args(LRSchedule)}, got {self.lr_schedule!r}")
 
     @property
     def gen_train_timesteps(self) -> int:

@@ -85,6 +85,8 @@ def test_gail_linear_schedule_resumes_only_the_same_budget(tmp_path, oracle_demo
     cfg = GAILConfig(total_timesteps=6144, n_steps=128, n_envs=4)
     assert cfg.lr_schedule == "linear"
     assert [round_learning_rate(cfg, r, 12) for r in (0, 6, 11)] == pytest.approx([3e-4, 1.5e-4, 2.5e-5])
+    with pytest.raises(ValueError, match="lr_schedule"):
+        GAILConfig(lr_schedule="Linear")
 
     def interrupt(done, total):
         if done > 10 * 512:

@@ -177,7 +177,10 @@ def demo_size_study(train_env: str, seed: int, cfg: CompareConfig, root: str | P
         sub = demos.subset(k)
         todo = [m for m in ("bc", "mce-irl", "synthesis-likelihood", "synthesis-reach") if (m, k) not in done]
         for m in todo:
-            if m == "bc":
+            main_run = _cached(d / m / "metrics.json") if k == len(demos) and m in ("bc", "mce-irl") else None
+            if main_run is not None:  # run_pipeline trained this very learner on these demonstrations
+                v = main_run["exact_value"]
+            elif m == "bc":
                 v = train_bc(sub, train_env, BCConfig(), seed=seed)["exact_value"]
             elif m == "mce-irl":
                 v = train_mce_irl(sub, train_env, MCEConfig(max_iter=cfg.mce_max_iter), seed=seed)["exact_value"]

@@ -8,7 +8,7 @@ from typing import Optional
 
 import typer
 
-from lfd.cli_util import fail, mdp_or_fail
+from lfd.cli_util import mdp_or_fail, policy_or_fail
 
 from lfd.progress import progress_bar
 
@@ -65,17 +65,10 @@ def render(
     env_id: str = typer.Option(..., "--env"),
     out: Path = typer.Option(..., "--out", help="FILE.gif"),
     seed: int = typer.Option(0, "--seed"),
-    replan: Optional[Path] = typer.Option(None, "--replan", help="a spec.json: synthesize for --env from it instead of loading POLICY"),
 ) -> None:
     """Make a GIF of one episode of a policy (MiniGrid's rgb_array rendering)."""
-    from automata import PDFAError
-    from lfd.policies import load_policy
     from lfd.render import render_gif
 
     mdp_or_fail(env_id)
-    try:
-        pol = load_policy(policy)
-    except (FileNotFoundError, ValueError, PDFAError, KeyError) as e:
-        fail(str(e).strip("'\""))
-    render_gif(pol, env_id, out, seed=seed)
+    render_gif(policy_or_fail(policy), env_id, out, seed=seed)
     typer.echo(f"wrote {out}")

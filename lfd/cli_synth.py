@@ -9,7 +9,7 @@ from typing import Optional
 
 import typer
 
-from lfd.cli_util import fail, mdp_or_fail
+from lfd.cli_util import fail, mdp_or_fail, policy_or_fail
 
 from lfd.progress import progress_bar
 
@@ -82,15 +82,10 @@ def evaluate_cmd(
     json_: bool = typer.Option(False, "--json"),
 ) -> None:
     """Monte Carlo evaluation in the MiniGrid env (and the exact value where there is one)."""
-    from automata import PDFAError
     from lfd.evaluate import evaluate
-    from lfd.policies import load_policy
 
     mdp_or_fail(env_id)
-    try:
-        pol = load_policy(policy)
-    except (FileNotFoundError, ValueError, PDFAError, KeyError) as e:
-        fail(str(e).strip("'\""))
+    pol = policy_or_fail(policy)
     with progress_bar(f"evaluate {getattr(pol, 'name', 'policy')}", episodes) as bar:
         res = evaluate(pol, env_id, episodes=episodes, seed=seed, progress=bar)
     d = res.to_dict()

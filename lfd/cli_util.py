@@ -23,5 +23,16 @@ def mdp_or_fail(env_id: str):
         fail(str(e).strip("'\""))
 
 
+def policy_or_fail(spec: str):
+    """The policy that ``spec`` names (see :func:`lfd.policies.load_policy`), or one error line and exit code 2."""
+    from automata import PDFAError
+    from lfd.policies import load_policy
+
+    try:
+        return load_policy(spec)
+    except (FileNotFoundError, ValueError, PDFAError, KeyError) as e:
+        fail(str(e).strip("'\""))
+
+
 def emit_json(obj) -> None:
     typer.echo(json.dumps(obj, indent=2))

@@ -54,3 +54,16 @@ def test_render_gif(tmp_path):
     r = runner.invoke(app, ["render", "oracle:SlipperyDistShift1-v0", "--env", "SlipperyDistShift1-v0", "--out", str(out)])
     assert r.exit_code == 0, r.output
     assert out.read_bytes()[:3] == b"GIF"
+
+
+@pytest.mark.parametrize("command", ["render", "evaluate"])
+def test_bad_policy_file_is_one_clear_line(tmp_path, command):
+    bad = tmp_path / "policy.json"
+    bad.write_text("{not json")
+    extra = ["--out", str(tmp_path / "o.gif")] if command == "render" else ["--episodes", "5"]
+    for arg, reason in ((str(tmp_path / "missing.json"), "no such policy file"), (str(bad), str(bad))):
+        r = runner.invoke(app, [command, arg, "--env", "SlipperyDistShift1-v0", *extra])
+        assert r.exit_code == 2, r.output
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("error:") and reason in lines[0], r.stderr
+        assert "Traceback" not in r.output

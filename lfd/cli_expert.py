@@ -8,7 +8,7 @@ from typing import Optional
 
 import typer
 
-from lfd.cli_util import emit_json, fail, mdp_or_fail
+from lfd.cli_util import choice_or_fail, emit_json, fail, mdp_or_fail
 
 from lfd.progress import progress_bar
 
@@ -31,10 +31,7 @@ def train(
     """Train a PPO expert on the fast tabular vector env."""
     from lfd.expert import PRESETS, Preset, train_expert
 
-    try:
-        p = Preset(preset)
-    except ValueError:
-        fail(f"--preset must be one of {', '.join(x.value for x in Preset)}, got {preset!r}")
+    p = choice_or_fail(Preset, preset, "--preset")
     mdp_or_fail(env_id)
     total = timesteps or PRESETS[p].total_timesteps
     with progress_bar(f"PPO {env_id}", total) as bar:

@@ -8,7 +8,7 @@ from typing import Optional
 
 import typer
 
-from lfd.cli_util import fail, mdp_or_fail
+from lfd.cli_util import choice_or_fail, fail, mdp_or_fail
 
 from lfd.progress import progress_bar
 
@@ -29,13 +29,10 @@ def imitate(
     """Learn a policy from demonstrations with GAIL, MaxEnt IRL (MCE-IRL) or BC."""
     from lfd.demos import DemosError, load_demos
     from lfd.imitate import Method, run_imitation
+    from lfd.mce import RewardModel
 
-    try:
-        m = Method(method)
-    except ValueError:
-        fail(f"method must be gail, mce-irl or bc, got {method!r}")
-    if reward not in ("linear", "mlp"):
-        fail(f"--reward must be linear or mlp, got {reward!r}")
+    m = choice_or_fail(Method, method, "method")
+    choice_or_fail(RewardModel, reward, "--reward")
     mdp_or_fail(env_id)
     try:
         demos = load_demos(demos_dir, env_id=env_id)

@@ -9,7 +9,7 @@ from typing import Optional
 
 import typer
 
-from lfd.cli_util import fail, mdp_or_fail, policy_or_fail
+from lfd.cli_util import choice_or_fail, fail, mdp_or_fail, policy_or_fail
 
 from lfd.progress import progress_bar
 
@@ -34,10 +34,7 @@ def synth(
     from synthesis import Objective, ProductError, synthesize
     from synthesis.export import product_to_dot, to_prism
 
-    try:
-        obj = Objective(objective)
-    except ValueError:
-        fail(f"--objective must be likelihood or reach, got {objective!r}")
+    obj = choice_or_fail(Objective, objective, "--objective")
     mdp = mdp_or_fail(env_id)
     try:
         pdfa = PDFA.load(spec)

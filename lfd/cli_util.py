@@ -13,6 +13,14 @@ def fail(msg: str):
     raise typer.Exit(2)
 
 
+def choice_or_fail(enum_cls, value: str, option: str):
+    """``enum_cls(value)``, or one error line naming ``option`` and the allowed values, and exit code 2."""
+    try:
+        return enum_cls(value)
+    except ValueError:
+        fail(f"{option} must be one of {', '.join(x.value for x in enum_cls)}, got {value!r}")
+
+
 def mdp_or_fail(env_id: str):
     """The exact model of an env id or layout file, or one error line and exit code 2."""
     import envs

@@ -3,7 +3,8 @@ tabular model (:class:`TabularMDP`) compiled from any layout, and observations
 (:class:`ObsType`: compact, egocentric, full and combinations) precomputed per state,
 finite memories over labels appended to observations (:class:`LabelMemory`, the history
 features of :class:`HistoryConfig`), generated lava layouts (:func:`generate_layouts`,
-:func:`layout_family`), models learned from interaction (:func:`learn_count_model`,
+:func:`layout_family`), unions of several layouts as one model (:func:`union_mdp`, a
+multi-layout env), models learned from interaction (:func:`learn_count_model`,
 :class:`LearnedModel`, :mod:`envs.learned`), and families of environments with sampled
 dynamics (:class:`GridFamily`, :class:`AcrobotFamily`).
 
@@ -59,9 +60,10 @@ from envs.memory import (
     last_labels,
     seen_labels,
 )
+from envs.multilayout import union_mdp, union_parts
 from envs.observations import ObsConfig, ObservationError, ObsType, observation_space, observation_table
 from envs.registration import ENV_IDS, env_kwargs, register_envs
-from envs.spec import EnvSpec
+from envs.spec import EnvSpec, expand_env_names
 from envs.tabular import ACTION_NAMES, ModelError, TabularMDP, compact_features, compile_mdp
 from envs.vector import TabularSimulator, TabularVectorEnv
 from envs.wrappers import (
@@ -161,6 +163,7 @@ __all__ = [
     "compile_mdp",
     "count_mdp",
     "env_kwargs",
+    "expand_env_names",
     "generate_layouts",
     "get_layout",
     "last_labels",
@@ -179,5 +182,7 @@ __all__ = [
     "run_exploration",
     "safe_route",
     "seen_labels",
+    "union_mdp",
+    "union_parts",
     "write_layouts",
 ]

@@ -23,7 +23,10 @@ numpy speed. The types (:class:`ObsType`):
 =========================  =========================================================
 
 A flat combination holds MiniGrid's integer codes as float32, unscaled (object ids go
-up to 10, colours to 5, door states to 2). With ``ObsConfig(as_dict=True)`` the table
+up to 10, colours to 5, door states to 2). ``ObsConfig(flat=True)`` serves a single grid
+type the same way, flattened (C order) into float32 ``[V*V*3]`` or ``[W*H*3]``: the input
+of a network (a ``Box`` that SB3 does not take for an image, so it never transposes it).
+With ``ObsConfig(as_dict=True)`` the table
 is instead a dict of the parts, keyed by their type's value (``{"egocentric": [S, V, V,
 3], "compact": [S, W + H + 4]}``), for a gymnasium ``Dict`` space. (SB3's
 ``MultiInputPolicy`` applies NatureCNN to a uint8 image part, whose 8x8 kernel does not
@@ -39,6 +42,11 @@ agent's own cell is then emptied and ``Grid.encode(vis_mask)`` gives ``(0, 0, 0)
 the env's own grid objects (:func:`envs.gridworld.build_grid`, ``Grid.encode``), so
 every object a layout places is encoded as MiniGrid encodes it, and the slice, rotation
 and occlusion run vectorised over all states at once.
+
+A model that is the union of several layouts (:func:`envs.multilayout.union_mdp`) has the
+concatenation of its layouts' tables: ``table[offset_i + s]`` is layout ``i``'s ``table[s]``.
+The egocentric view has the same shape on every layout; ``compact`` and ``full`` need
+layouts of one size.
 """
 
 from __future__ import annotations
@@ -103,12 +111,15 @@ class ObsConfig:
             default (and MiniGrid's DistShift envs'); MiniGrid's base class defaults to
             ``False``.
         view_size: MiniGrid's ``agent_view_size`` ``V`` (odd, at least 3).
+        flat: serve every type as one flat float32 vector (C order; see the module
+            docstring), a network's input; a combined type is flat anyway.
     """
 
     type: ObsType = ObsType.COMPACT
     as_dict: bool = False
     see_through_walls: bool = True
     view_size: int = 7
+    flat: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "type", ObsType.parse(self.type))
@@ -121,6 +132,11 @@ class ObsConfig:
         object.__setattr__(self, "view_size", int(self.view_size))
         object.__setattr__(self, "as_dict", bool(self.as_dict))
         object.__setattr__(self, "see_through_walls", bool(self.see_through_walls))
+        object.__setattr__(self, "flat", bool(self.flat))
+        if self.flat and self.as_dict:
+            raise ObservationError("an observation is flat or a dict of parts, not both")
+        if self.flat and ObsType.INDEX in self.type.parts:
+            raise ObservationError("the state index is a Discrete observation; it has no flat form")
 
     @classmethod
     def of(cls, obs: ObsConfig | ObsType | str) -> ObsConfig:
@@ -133,7 +149,7 @@ class ObsConfig:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> ObsConfig:
-        unknown = set(d) - {"type", "as_dict", "see_through_walls", "view_size"}
+        unknown = set(d) - {"type", "as_dict", "see_through_walls", "view_size", "flat"}
         if unknown:
             raise ObservationError(f"unknown observation config field(s) {sorted(unknown)}")
         return cls(**d)
@@ -165,19 +181,41 @@ def observation_space(source: Source, obs: ObsConfig | ObsType | str = ObsType.C
     spaces = {p.value: _part_space(mdp, cfg, p) for p in cfg.type.parts}
     if cfg.as_dict:
         return gym.spaces.Dict(spaces)
-    if len(spaces) == 1:
+    if len(spaces) == 1 and not cfg.flat:
         return next(iter(spaces.values()))
     dim = sum(int(np.prod(s.shape)) for s in spaces.values())
-    return gym.spaces.Box(0.0, 255.0, shape=(dim,), dtype=np.float32)
+    high = 1.0 if cfg.type is ObsType.COMPACT else 255.0
+    return gym.spaces.Box(0.0, high, shape=(dim,), dtype=np.float32)
+
+
+def _grid_size(mdp: TabularMDP, part: ObsType) -> tuple[int, int]:
+    """``(W, H)`` of the model, or of every layout of a union (which must then share it)."""
+    if mdp.has_grid:
+        return mdp.width, mdp.height
+    from envs.multilayout import union_parts
+
+    parts = union_parts(mdp)
+    if parts is None:
+        raise ObservationError(f"model {mdp.name!r} has no grid; the {part.value} observation needs one")
+    sizes = {(m.width, m.height) for m in parts}
+    if len(sizes) > 1:
+        shown = ", ".join(f"{w}x{h}" for w, h in sorted(sizes))
+        raise ObservationError(
+            f"the {part.value} observation has the grid's size, and the layouts of {mdp.name} have "
+            f"several ({shown}); the egocentric view has one shape on any layout"
+        )
+    return next(iter(sizes))
 
 
 def _part_space(mdp: TabularMDP, cfg: ObsConfig, part: ObsType) -> gym.Space:
     if part is ObsType.INDEX:
         return gym.spaces.Discrete(mdp.n_states)
+    if part is ObsType.EGOCENTRIC:
+        return gym.spaces.Box(0, 255, shape=(cfg.view_size, cfg.view_size, 3), dtype=np.uint8)
+    w, h = _grid_size(mdp, part)
     if part is ObsType.COMPACT:
-        return gym.spaces.Box(0.0, 1.0, shape=(mdp.width + mdp.height + 4,), dtype=np.float32)
-    shape = (cfg.view_size, cfg.view_size, 3) if part is ObsType.EGOCENTRIC else (mdp.width, mdp.height, 3)
-    return gym.spaces.Box(0, 255, shape=shape, dtype=np.uint8)
+        return gym.spaces.Box(0.0, 1.0, shape=(w + h + 4,), dtype=np.float32)
+    return gym.spaces.Box(0, 255, shape=(w, h, 3), dtype=np.uint8)
 
 
 # Tables cached per model (a frozen dataclass compared by identity) and config.
@@ -219,7 +257,7 @@ def assemble(
     a dict keyed by part name, the single part itself, or a flat float32 concatenation."""
     if cfg.as_dict:
         return {p.value: a for p, a in parts.items()}
-    if len(parts) == 1:
+    if len(parts) == 1 and not cfg.flat:
         return next(iter(parts.values()))
     flat = [
         np.asarray(a).reshape(np.shape(a)[:batch_dims] + (-1,)).astype(np.float32) for a in parts.values()
@@ -236,6 +274,15 @@ def _readonly(table):
 def _part_table(mdp: TabularMDP, cfg: ObsConfig, part: ObsType) -> np.ndarray:
     if part is ObsType.INDEX:
         return np.arange(mdp.n_states, dtype=np.int64)
+    if not mdp.has_grid:
+        from envs.multilayout import union_parts
+
+        layouts = union_parts(mdp)
+        if layouts is not None:
+            if part is not ObsType.EGOCENTRIC:
+                _grid_size(mdp, part)  # the layouts share one size, or an error that says so
+            base = ObsConfig(type=part, see_through_walls=cfg.see_through_walls, view_size=cfg.view_size)
+            return np.concatenate([np.asarray(observation_table(m, base)) for m in layouts])
     if part is ObsType.COMPACT:
         return np.array(mdp.features, dtype=np.float32)
     if mdp.layout is None:

@@ -151,17 +151,55 @@ class EnvSpec:
 
 def generated_layout(name: str) -> Layout:
     """``generated:FAMILY:I``: layout ``I`` of the training split of :func:`envs.generate.layout_family`
-    ``FAMILY`` (9x7, lava density 0.2, seed 0): a generated layout named by a string."""
-    from envs.generate import layout_family
-
+    ``FAMILY`` (9x7, lava density 0.2, seed 0); ``generated:FAMILY:heldout:I`` (or ``:train:I``)
+    names layout ``I`` of that split. A generated layout named by a string."""
     parts = name.split(":")
+    split = "train"
+    if len(parts) == 4 and parts[2] in ("train", "heldout"):
+        split = parts.pop(2)
     if len(parts) != 3 or not parts[2].isdigit() or not parts[1]:
         raise LayoutError(
-            f"{name}: a generated layout is named generated:FAMILY:INDEX, e.g. generated:train:0"
+            f"{name}: a generated layout is named generated:FAMILY:INDEX (the training split) or "
+            "generated:FAMILY:heldout:INDEX, e.g. generated:train:0"
         )
     i = int(parts[2])
-    lay = layout_family(parts[1], i + 1, split="train")[i]
+    lay = _family(parts[1], split, _pow2(i + 1))[i]
     return parse_layout(lay.to_ascii(), name=name)
+
+
+def _pow2(n: int) -> int:
+    return 1 << max(int(n) - 1, 0).bit_length()
+
+
+@functools.lru_cache(maxsize=32)
+def _family(family: str, split: str, n: int):
+    """The first ``n`` layouts of a split (the first ``k`` of them are those of ``k``, so a
+    cached longer list serves every shorter one: asked for ``I``, the next power of two)."""
+    from envs.generate import layout_family
+
+    return tuple(layout_family(family, n, split=split))
+
+
+def expand_env_names(names: str | list[str]) -> list[str]:
+    """Env names with ranges expanded: ``generated:FAMILY:A-B`` (and
+    ``generated:FAMILY:heldout:A-B``) is layouts ``A`` to ``B`` inclusive; a comma-separated
+    string is split first. Other names are kept as they are (resolve them with :meth:`EnvSpec.resolve`).
+
+    Raises:
+        LayoutError: a malformed or empty range.
+    """
+    items = [x.strip() for x in names.split(",")] if isinstance(names, str) else list(names)
+    out: list[str] = []
+    for item in filter(None, items):
+        head, _, last = item.rpartition(":")
+        if item.startswith("generated:") and "-" in last and "?" not in item:
+            a, _, b = last.partition("-")
+            if not (a.isdigit() and b.isdigit()) or int(b) < int(a):
+                raise LayoutError(f"{item}: a range of generated layouts is A-B with A <= B, e.g. 0-99")
+            out += [f"{head}:{i}" for i in range(int(a), int(b) + 1)]
+        else:
+            out.append(item)
+    return out
 
 
 def parse_dynamics(query: str, source: str) -> dict:

@@ -649,3 +649,148 @@ def gather(codes, offsets, idx):
     for i in range(idx.shape[0]):
         out[out_off[i] : out_off[i + 1]] = codes[offsets[idx[i]] : offsets[idx[i] + 1]]
     return out, out_off
+
+
+@njit(cache=True, nogil=True)
+def _edsm_fold(r, b, p, x, C, lab, K, stack, log_c, log_l, commit):
+    """Fold blue ``b`` (the ``x``-child of red ``p``) into red ``r`` (:mod:`automata.edsm`).
+
+    Returns the EDSM score (labelled nodes merged with an equal label) or -1 on a conflict (an
+    accepting and a rejecting node in one state). Without ``commit`` every change is undone."""
+    K = C.shape[1]
+    n_c = 0
+    n_l = 0
+    log_c[0, 0] = p * K + x
+    log_c[0, 1] = C[p, x]
+    n_c = 1
+    C[p, x] = r
+    top = 0
+    stack[0, 0] = r
+    stack[0, 1] = b
+    top = 1
+    score = 0
+    ok = True
+    while top > 0:
+        top -= 1
+        q = stack[top, 0]
+        n = stack[top, 1]
+        ln = lab[n]
+        if ln != 0:
+            lq = lab[q]
+            if lq == 0:
+                log_l[n_l, 0] = q
+                log_l[n_l, 1] = lq
+                n_l += 1
+                lab[q] = ln
+            elif lq != ln:
+                ok = False
+                break
+            else:
+                score += 1
+        for y in range(K):
+            c = C[n, y]
+            if c < 0:
+                continue
+            d = C[q, y]
+            if d >= 0:
+                stack[top, 0] = d
+                stack[top, 1] = c
+                top += 1
+            else:
+                log_c[n_c, 0] = q * K + y
+                log_c[n_c, 1] = d
+                n_c += 1
+                C[q, y] = c
+    if not ok or not commit:
+        for i in range(n_l - 1, -1, -1):
+            lab[log_l[i, 0]] = log_l[i, 1]
+        for i in range(n_c - 1, -1, -1):
+            f = log_c[i, 0]
+            C[f // K, f % K] = log_c[i, 1]
+    return score if ok else -1
+
+
+@njit(cache=True, nogil=True)
+def edsm(first_child, n_children, sym, stops, neg, K):
+    """Blue-fringe evidence-driven state merging on a labelled prefix tree (:mod:`automata.edsm`).
+
+    Returns ``(red, delta)``: the red node ids in the order they turned red (the root first) and
+    ``delta[i, x]``, the index in ``red`` of state ``i``'s ``x``-successor (-1 if none)."""
+    M = first_child.shape[0]
+    C = np.full((M, K), -1, dtype=np.int64)
+    for n in range(M):
+        for j in range(n_children[n]):
+            c = first_child[n] + j
+            C[n, sym[c]] = c
+    lab = np.zeros(M, dtype=np.int8)
+    for n in range(M):
+        if stops[n] > 0:
+            lab[n] = 1
+        elif neg[n] > 0:
+            lab[n] = 2
+    stack = np.empty((M + 1, 2), dtype=np.int64)
+    log_c = np.empty((M * K + 1, 2), dtype=np.int64)
+    log_l = np.empty((M + 1, 2), dtype=np.int64)
+    is_red = np.zeros(M, dtype=np.bool_)
+    red = np.empty(M, dtype=np.int64)
+    is_red[0] = True
+    red[0] = 0
+    R = 1
+    seen = np.full(M, -1, dtype=np.int64)
+    blues = np.empty((M, 3), dtype=np.int64)
+    it = 0
+    while True:
+        it += 1
+        nb = 0
+        for i in range(R):
+            r = red[i]
+            for y in range(K):
+                c = C[r, y]
+                if c >= 0 and not is_red[c] and seen[c] != it:
+                    seen[c] = it
+                    blues[nb, 0] = c
+                    blues[nb, 1] = r
+                    blues[nb, 2] = y
+                    nb += 1
+        if nb == 0:
+            break
+        order = np.argsort(blues[:nb, 0])
+        best = -1
+        best_b = -1
+        best_r = -1
+        best_p = -1
+        best_x = -1
+        promoted = False
+        for k in range(nb):
+            b = blues[order[k], 0]
+            p = blues[order[k], 1]
+            y = blues[order[k], 2]
+            b_best = -1
+            for i in range(R):
+                s = _edsm_fold(red[i], b, p, y, C, lab, K, stack, log_c, log_l, False)
+                if s > b_best:
+                    b_best = s
+                if s > best:
+                    best = s
+                    best_b = b
+                    best_r = red[i]
+                    best_p = p
+                    best_x = y
+            if b_best < 0:
+                is_red[b] = True
+                red[R] = b
+                R += 1
+                promoted = True
+                break
+        if not promoted:
+            _edsm_fold(best_r, best_b, best_p, best_x, C, lab, K, stack, log_c, log_l, True)
+    index = np.full(M, -1, dtype=np.int64)
+    for i in range(R):
+        index[red[i]] = i
+    delta = np.full((R, K), -1, dtype=np.int64)
+    for i in range(R):
+        for y in range(K):
+            c = C[red[i], y]
+            if c >= 0:
+                delta[i, y] = index[c]
+    return red[:R].copy(), delta

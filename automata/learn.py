@@ -35,8 +35,17 @@ Learners (:class:`Algo`):
   occur in rejected traces only are in the alphabet with probability 0 everywhere
   (known, and never accepted), unlike symbols no trace shows, which are outside it
   (:meth:`~automata.pdfa.PDFA.with_unseen` smooths the latter only). Without
-  rejected traces it learns exactly what ``alergia`` learns. The other learners
-  refuse rejected traces rather than ignore them.
+  rejected traces it learns exactly what ``alergia`` learns.
+* ``edsm``: evidence-driven state merging of the accepted and rejected traces
+  (:mod:`automata.edsm`; Lang, Pearlmutter and Price, ICGI 1998): the DFA that the
+  merges with the most agreeing labels give (not the first consistent merge, as in
+  RPNI and ``alergia-negative``), with the accepted traces' frequencies on it. It
+  generalises from far fewer traces than ``alergia-negative`` on random targets
+  (README, "Accepted and rejected traces"); every rejected training trace has
+  probability 0. It has no parameter: ``eps`` must be None.
+
+The learners other than ``alergia-negative`` and ``edsm`` refuse rejected traces
+rather than ignore them.
 
 ``eps="auto"`` chooses the parameter by k-fold held-out log-likelihood on the
 given traces only (:func:`automata.select.select_eps`).
@@ -60,6 +69,7 @@ from enum import Enum
 import numpy as np
 
 from automata.alergia import alergia
+from automata.edsm import edsm
 from automata.fpta import FPTA, build_fpta
 from automata.mdi import mdi
 from automata.pdfa import PDFA
@@ -78,21 +88,26 @@ class Algo(str, Enum):
     alergia_edsm = "alergia-edsm"
     mdi = "mdi"
     alergia_negative = "alergia-negative"
+    edsm = "edsm"
 
 
-NATIVE = (Algo.alergia, Algo.mdi, Algo.alergia_negative)
+NATIVE = (Algo.alergia, Algo.mdi, Algo.alergia_negative, Algo.edsm)
+#: The learners that use rejected traces.
+NEGATIVE = (Algo.alergia_negative, Algo.edsm)
 #: MDI's default ``alpha * n_traces``: the log-likelihood (nats) a merge may lose per state removed.
 MDI_NATS_PER_STATE = 2.0
 
 
 def default_eps(algo: Algo | str, n_traces: int) -> float:
-    """The parameter used when ``eps`` is None: ALERGIA's ``eps = 0.05``; MDI's
+    """The parameter used when ``eps`` is None: ALERGIA's ``eps = 0.05`` (EDSM has none; 0); MDI's
     ``alpha = MDI_NATS_PER_STATE / n_traces``. (A correct merge loses a bounded
     number of nats of training log-likelihood whatever the sample size, while
     alpha is a divergence per trace, so a fixed alpha would merge more and more
     loosely as traces are added.)"""
     if Algo(algo) is Algo.mdi:
         return MDI_NATS_PER_STATE / max(n_traces, 1)
+    if Algo(algo) is Algo.edsm:
+        return 0
     return 0.05
 
 
@@ -164,9 +179,14 @@ def mc_to_pdfa(mc, alphabet: Sequence[str] | None = None) -> PDFA:
 
 
 def check_eps(algo: Algo, eps: float) -> float:
-    """Validate a learner's parameter: ALERGIA's ``eps`` in ``(0, 2]``, MDI's ``alpha >= 0``."""
+    """Validate a learner's parameter: ALERGIA's ``eps`` in ``(0, 2]``, MDI's ``alpha >= 0``
+    (EDSM has none: :func:`default_eps` gives it 0)."""
     if isinstance(eps, bool) or not isinstance(eps, (int, float)) or not math.isfinite(eps):
         raise ValueError(f"eps must be a number or 'auto', got {eps!r}")
+    if algo is Algo.edsm:
+        if eps != 0:
+            raise ValueError(f"edsm has no parameter; got eps={eps}")
+        return 0.0
     if algo is Algo.mdi:
         if eps < 0:
             raise ValueError(f"mdi's eps (alpha) must be >= 0, got {eps}")
@@ -182,19 +202,21 @@ def learn_fpta(
     alphabet: Sequence[str] | None = None,
     max_states: int | None = None,
 ) -> PDFA:
-    """A native learner (``alergia``, ``mdi`` or ``alergia-negative``) on an already built prefix tree.
+    """A native learner (``alergia``, ``mdi``, ``alergia-negative`` or ``edsm``) on an already built prefix tree.
 
     ``eps`` as in :func:`learn_pdfa` (None: :func:`default_eps`); ``max_states``
     raises :class:`~automata.merging.TooManyStates` beyond that many states. A tree
-    with rejected traces (``build_fpta(traces, rejected)``) needs ``alergia-negative``.
+    with rejected traces (``build_fpta(traces, rejected)``) needs ``alergia-negative`` or ``edsm``.
     """
     algo = Algo(algo)
     eps = check_eps(algo, default_eps(algo, fpta.n_traces) if eps is None else eps)
-    if fpta.rejected is not None and algo is not Algo.alergia_negative:
+    if fpta.rejected is not None and algo not in NEGATIVE:
         raise ValueError(
             f"{algo.value} learns from accepted traces only; this prefix tree holds "
-            f"{fpta.n_rejected} rejected ones (use alergia-negative)"
+            f"{fpta.n_rejected} rejected ones (use alergia-negative or edsm)"
         )
+    if algo is Algo.edsm:
+        return edsm(fpta, alphabet=alphabet)
     if algo in (Algo.alergia, Algo.alergia_negative):
         return alergia(fpta, eps, same_symbol=True, alphabet=alphabet, max_states=max_states)
     if algo is Algo.mdi:
@@ -225,7 +247,7 @@ def learn_pdfa(
         alphabet: the PDFA's alphabet (default: the symbols seen, in accepted and
             rejected traces). Symbols given here but never seen get probability 0
             everywhere.
-        rejected: traces that must get probability 0, for ``alergia-negative``
+        rejected: traces that must get probability 0, for ``alergia-negative`` and ``edsm``
             (the module docstring); the other learners raise ``ValueError`` if any
             is given. A trace both in ``traces`` and in ``rejected`` raises
             ``ValueError``.
@@ -235,11 +257,15 @@ def learn_pdfa(
     rejected = [t if isinstance(t, list) else list(t) for t in (rejected or [])]
     if not traces:
         raise ValueError("no traces to learn from")
-    if rejected and algo is not Algo.alergia_negative:
+    if rejected and algo not in NEGATIVE:
         raise ValueError(
             f"{algo.value} learns from accepted traces only; "
-            f"use alergia-negative to learn from the {len(rejected)} rejected ones"
+            f"use alergia-negative or edsm to learn from the {len(rejected)} rejected ones"
         )
+    if eps is not None and algo is Algo.edsm:
+        raise ValueError(f"edsm has no parameter; eps={eps!r} is for alergia and mdi")
+    if algo is Algo.edsm and not rejected:
+        log.warning("edsm without rejected traces: every merge is consistent, so it learns one state")
     if isinstance(eps, str) and eps != "auto":
         try:
             eps = float(eps)
@@ -261,7 +287,7 @@ def learn_pdfa(
             eps = sel.chosen
     eps = check_eps(algo, eps)
     if algo in NATIVE:
-        fpta = build_fpta(traces, rejected if algo is Algo.alergia_negative else None)
+        fpta = build_fpta(traces, rejected if algo in NEGATIVE else None)
         if alphabet is not None:
             missing = set(fpta.alphabet) - set(alphabet)
             if missing:
@@ -297,4 +323,4 @@ def _check_rejected(pdfa: PDFA, rejected: list[list[str]]) -> None:
     ok = np.isneginf(pdfa.log_prob(distinct))
     if not ok.all():
         bad = distinct[int(np.flatnonzero(~ok)[0])]
-        raise RuntimeError(f"alergia-negative accepted the rejected trace {bad} (a bug; please report it)")
+        raise RuntimeError(f"the learner accepted the rejected trace {bad} (a bug; please report it)")

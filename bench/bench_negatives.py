@@ -1,9 +1,9 @@
-"""Learning from accepted and rejected traces: ``alergia-negative`` against aalpy's RPNI called
-directly on the same data.
+"""Learning from accepted and rejected traces: ``alergia-negative`` and ``edsm`` against aalpy's
+RPNI called directly on the same data.
 
-* *ours*: ``learn_pdfa(accepted, "alergia-negative", rejected=rejected)`` (encoding, the prefix
-  tree of both labels, the compiled constrained merging, the PDFA, and the check that every
-  rejected trace has probability 0);
+* *ours*: ``learn_pdfa(accepted, algo, rejected=rejected)`` with ``algo`` ``alergia-negative``
+  (``eps = 0.05``) and ``edsm`` (encoding, the prefix tree of both labels, the compiled merging,
+  the PDFA, and the check that every rejected trace has probability 0);
 * *aalpy*: ``run_RPNI(data, "dfa", print_info=False)`` with ``data = [(tuple(trace), label),
   ...]`` built before the clock starts (its default GSM implementation).
 
@@ -83,10 +83,13 @@ def random_dfa(n: int) -> tuple[list, list]:
     return p.train_accepted, p.train_rejected
 
 
-def ours(acc, rej):
+LEARNERS = ("alergia-negative", "edsm")
+
+
+def ours(acc, rej, algo: str = "alergia-negative"):
     from automata import learn_pdfa
 
-    return learn_pdfa(acc, "alergia-negative", eps=0.05, rejected=rej)
+    return learn_pdfa(acc, algo, eps=0.05 if algo == "alergia-negative" else None, rejected=rej)
 
 
 def aalpy_rpni(data):
@@ -105,41 +108,46 @@ def main(sizes=(1_000, 10_000), repeats: int = 3) -> dict:
         for n in sizes:
             acc, rej = make(n)
             data = rpni_data(acc, rej)
-            A, R = ours(acc, rej), aalpy_rpni(data)  # warm-up (imports, compiled kernels)
+            R = aalpy_rpni(data)  # warm-up (imports)
             once = _timed(lambda data=data: aalpy_rpni(data))
             # at least `repeats` runs, and about 2 s per side: small sizes take milliseconds
             runs = max(repeats, int(2.0 / max(once, 1e-3)))
-            t = {"ours": [], "aalpy": [], "ours_gc_off": [], "aalpy_gc_off": []}
-            for _ in range(runs):  # interleaved: noise hits both sides alike
-                t["ours"].append(_timed(lambda acc=acc, rej=rej: ours(acc, rej)))
-                t["aalpy"].append(_timed(lambda data=data: aalpy_rpni(data)))
-                t["ours_gc_off"].append(_timed(lambda acc=acc, rej=rej: ours(acc, rej), gc_off=True))
-                t["aalpy_gc_off"].append(_timed(lambda data=data: aalpy_rpni(data), gc_off=True))
-            b = {k: min(v) for k, v in t.items()}
-            r = {
-                "data": name,
-                "accepted": len(acc),
-                "rejected": len(rej),
-                "symbols": sum(map(len, acc)) + sum(map(len, rej)),
-                "ours_s": b["ours"],
-                "aalpy_rpni_s": b["aalpy"],
-                "ratio": b["ours"] / b["aalpy"],
-                "runs": runs,
-                "ours_gc_off_s": b["ours_gc_off"],
-                "aalpy_rpni_gc_off_s": b["aalpy_gc_off"],
-                "ratio_gc_off": b["ours_gc_off"] / b["aalpy_gc_off"],
-                "ours_states": A.n_states,
-                "rpni_states": len(R.states),
-            }
-            out.append(r)
-            print(
-                f"[negatives] {name}, {n:,} accepted + {n:,} rejected traces ({r['symbols']:,} symbols; best of "
-                f"{runs}, CPU s): alergia-negative {r['ours_s']:.4f}s ({A.n_states} states) vs aalpy run_RPNI "
-                f"{r['aalpy_rpni_s']:.4f}s ({len(R.states)} states): ratio {r['ratio']:.3f} (target <= 1.2) | "
-                f"collector off: {r['ours_gc_off_s']:.4f}s vs {r['aalpy_rpni_gc_off_s']:.4f}s "
-                f"(ratio {r['ratio_gc_off']:.3f})",
-                flush=True,
-            )
+            for algo in LEARNERS:
+                A = ours(acc, rej, algo)  # warm-up (compiled kernels)
+                t = {"ours": [], "aalpy": [], "ours_gc_off": [], "aalpy_gc_off": []}
+                for _ in range(runs):  # interleaved: noise hits both sides alike
+                    t["ours"].append(_timed(lambda acc=acc, rej=rej, algo=algo: ours(acc, rej, algo)))
+                    t["aalpy"].append(_timed(lambda data=data: aalpy_rpni(data)))
+                    t["ours_gc_off"].append(
+                        _timed(lambda acc=acc, rej=rej, algo=algo: ours(acc, rej, algo), gc_off=True)
+                    )
+                    t["aalpy_gc_off"].append(_timed(lambda data=data: aalpy_rpni(data), gc_off=True))
+                b = {k: min(v) for k, v in t.items()}
+                r = {
+                    "data": name,
+                    "learner": algo,
+                    "accepted": len(acc),
+                    "rejected": len(rej),
+                    "symbols": sum(map(len, acc)) + sum(map(len, rej)),
+                    "ours_s": b["ours"],
+                    "aalpy_rpni_s": b["aalpy"],
+                    "ratio": b["ours"] / b["aalpy"],
+                    "runs": runs,
+                    "ours_gc_off_s": b["ours_gc_off"],
+                    "aalpy_rpni_gc_off_s": b["aalpy_gc_off"],
+                    "ratio_gc_off": b["ours_gc_off"] / b["aalpy_gc_off"],
+                    "ours_states": A.n_states,
+                    "rpni_states": len(R.states),
+                }
+                out.append(r)
+                print(
+                    f"[negatives] {name}, {n:,} accepted + {n:,} rejected traces ({r['symbols']:,} symbols; "
+                    f"best of {runs}, CPU s): {algo} {r['ours_s']:.4f}s ({A.n_states} states) vs aalpy "
+                    f"run_RPNI {r['aalpy_rpni_s']:.4f}s ({len(R.states)} states): ratio {r['ratio']:.3f} "
+                    f"(target <= 1.2) | collector off: {r['ours_gc_off_s']:.4f}s vs "
+                    f"{r['aalpy_rpni_gc_off_s']:.4f}s (ratio {r['ratio_gc_off']:.3f})",
+                    flush=True,
+                )
     return {"runs": out}
 
 

@@ -4,15 +4,16 @@ not a timing benchmark; not in run_all).
 Targets, data and score of :mod:`labelled` (random DFAs and PDFAs; STAMINA-style near-miss
 rejected traces; held-out traces never in the training set; accepted-trace rate,
 rejected-trace rate and BCR). For every target and training size ``N`` (traces of each label),
-three learners on the same data, side by side:
+four learners on the same data, side by side:
 
+* ``edsm``: :func:`automata.learn_pdfa` with ``algo="edsm"`` and ``rejected=`` (blue-fringe
+  evidence-driven state merging, :mod:`automata.edsm`);
 * ``alergia-negative``: :func:`automata.learn_pdfa` with ``rejected=`` (``eps = 0.05``);
 * ``alergia``: the same learner on the accepted traces alone (what the rejected ones add);
 * ``rpni``: aalpy's ``run_RPNI(data, "dfa")`` called directly (its default GSM implementation),
   the DFA it returns read as it is (a missing transition rejects);
-* with ``--edsm``, also ``edsm``: aalpy's ``run_EDSM(data, "dfa")`` (evidence-driven state
-  merging, which chooses the merge with the most agreeing labels rather than the first
-  consistent one), on targets of at most 20 states (it took 559 s on a 50-state one).
+* with ``--aalpy-edsm``, also ``aalpy-edsm``: aalpy's ``run_EDSM(data, "dfa")`` (its
+  evidence-driven state merging), on targets of at most 20 states (it took 559 s on a 50-state one).
 
 The issue's check: with ``N >= 1000``, the learned spec accepts at least 99% of the held-out
 accepted traces and rejects at least 99% of the held-out rejected ones. Each row says whether it
@@ -26,14 +27,15 @@ demonstrations of the exact optimal policy (seed 0) and ``F`` failures of the sa
 random actions (:func:`lfd.demos.record_failures`, seeds from 100), replanned on DistShift3 and
 DistShift3a; exact P(success), P(lava) and return of the replanned controller
 (:func:`lfd.exact.exact`), for ``synthesis-reach`` (positive-only spec), ``synthesis-reach-smoothed``
-and ``synthesis-reach-negatives`` (with and without its smoothing), ``F`` in 0, 10, 50, each with
-ALERGIA's ``eps`` chosen by held-out likelihood (``auto``) and fixed at 0.05 (the learners'
-default) (``--eps auto 0.05``). Writes ``runs/issue19/distshift3a.csv``.
+``synthesis-reach-negatives`` and ``synthesis-reach-edsm`` (the last two with and without their
+smoothing), ``F`` in 0, 10, 50, each ALERGIA learner with ``eps`` chosen by held-out likelihood
+(``auto``) and fixed at 0.05 (the learners' default) (``--eps auto 0.05``; EDSM has no ``eps``). Writes ``runs/issue19/distshift3a.csv``.
 
 ``--compare`` runs the comparison itself (:func:`compare`): its tiny preset, seeds 0-2, 20
 demonstrations of the PPO expert and 50 recorded failures (``n_failures=50``, ``lfd compare
---failures 50``) per pipeline, the three reach learners and BC, evaluated on DistShift1, 3 and 3a,
-once with ``eps`` auto and once with 0.05 (the default) for the synthesis learners; the
+--failures 50``) per pipeline, the three ALERGIA reach learners, ``synthesis-reach-edsm`` and BC,
+evaluated on DistShift1, 3 and 3a, once with ``eps`` auto and once with 0.05 (the default) for the
+ALERGIA learners; the
 demonstration-size study at 20 demonstrations only (to be quick). Writes
 ``runs/issue19/compare_failures_{auto,eps0.05}.md`` (the comparison's ``results.md``).
 """
@@ -53,6 +55,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from labelled import LabelledSpec, dfa_accepts, make_problem, pdfa_accepts, rates, rpni_data
 
 OUT = Path("runs/issue19")
+LEARNERS = ("edsm", "alergia-negative", "rpni", "aalpy-edsm", "alergia")
 
 #: (kind, states, symbols, sparsity)
 SHAPES = (
@@ -76,7 +79,7 @@ def suite(seeds=(0, 1, 2)) -> list[LabelledSpec]:
     ]
 
 
-def run_one(spec: LabelledSpec, n_train: int, n_test: int = 1000, edsm: bool = False) -> list[dict]:
+def run_one(spec: LabelledSpec, n_train: int, n_test: int = 1000, aalpy_edsm: bool = False) -> list[dict]:
     from aalpy.learning_algs import run_EDSM, run_RPNI
 
     from automata import learn_pdfa
@@ -92,6 +95,8 @@ def run_one(spec: LabelledSpec, n_train: int, n_test: int = 1000, edsm: bool = F
         "mean_length": round(prob.mean_length, 2),
     }
     rows = []
+    te = time.perf_counter()
+    E = learn_pdfa(acc, "edsm", rejected=rej)
     t0 = time.perf_counter()
     A = learn_pdfa(acc, "alergia-negative", eps=0.05, rejected=rej)
     t1 = time.perf_counter()
@@ -102,6 +107,13 @@ def run_one(spec: LabelledSpec, n_train: int, n_test: int = 1000, edsm: bool = F
         R = run_RPNI(rpni_data(acc, rej), "dfa", print_info=False)
     t3 = time.perf_counter()
     learned = [
+        (
+            "edsm",
+            E.n_states,
+            t0 - te,
+            pdfa_accepts(E, prob.test_accepted),
+            pdfa_accepts(E, prob.test_rejected),
+        ),
         (
             "alergia-negative",
             A.n_states,
@@ -124,25 +136,25 @@ def run_one(spec: LabelledSpec, n_train: int, n_test: int = 1000, edsm: bool = F
             dfa_accepts(R, prob.test_rejected),
         ),
     ]
-    if edsm and spec.n_states <= 20:
+    if aalpy_edsm and spec.n_states <= 20:
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore")
-            E = run_EDSM(rpni_data(acc, rej), "dfa", print_info=False)
+            AE = run_EDSM(rpni_data(acc, rej), "dfa", print_info=False)
         t4 = time.perf_counter()
         learned.append(
             (
-                "edsm",
-                len(E.states),
+                "aalpy-edsm",
+                len(AE.states),
                 t4 - t3,
-                dfa_accepts(E, prob.test_accepted),
-                dfa_accepts(E, prob.test_rejected),
+                dfa_accepts(AE, prob.test_accepted),
+                dfa_accepts(AE, prob.test_rejected),
             )
         )
     for name, states, secs, fa, fr in learned:
         r = rates(fa, fr)
         train_rej_ok = None
-        if name == "alergia-negative":
-            train_rej_ok = bool((~pdfa_accepts(A, rej)).all())
+        if name in ("alergia-negative", "edsm"):
+            train_rej_ok = bool((~pdfa_accepts(A if name == "alergia-negative" else E, rej)).all())
         rows.append(
             {
                 **base,
@@ -157,11 +169,11 @@ def run_one(spec: LabelledSpec, n_train: int, n_test: int = 1000, edsm: bool = F
     return rows
 
 
-def main(n_trains=(1000, 10_000), seeds=(0, 1, 2), edsm: bool = False, out: Path = OUT) -> dict:
+def main(n_trains=(1000, 10_000), seeds=(0, 1, 2), aalpy_edsm: bool = False, out: Path = OUT) -> dict:
     rows = []
     for n_train in n_trains:
         for spec in suite(seeds):
-            for r in run_one(spec, n_train, edsm=edsm):
+            for r in run_one(spec, n_train, aalpy_edsm=aalpy_edsm):
                 rows.append(r)
                 print(
                     f"{r['target']:>16} N={n_train:>6} len {r['mean_length']:6.1f} {r['learner']:>16}: "
@@ -177,7 +189,7 @@ def main(n_trains=(1000, 10_000), seeds=(0, 1, 2), edsm: bool = False, out: Path
         w.writerows(rows)
     summary = {}
     for n_train in n_trains:
-        for learner in ("alergia-negative", "alergia", "rpni", "edsm"):
+        for learner in LEARNERS:
             sel = [r for r in rows if r["n_train"] == n_train and r["learner"] == learner]
             if not sel:
                 continue
@@ -205,9 +217,7 @@ def main(n_trains=(1000, 10_000), seeds=(0, 1, 2), edsm: bool = False, out: Path
 def shape_table(rows: list[dict]) -> str:
     """Markdown: per target shape and training size, the mean accepted-trace rate / rejected-trace
     rate over the seeds, and how many seeds meet the check, for each learner."""
-    learners = [
-        x for x in ("alergia-negative", "rpni", "alergia", "edsm") if any(r["learner"] == x for r in rows)
-    ]
+    learners = [x for x in LEARNERS if any(r["learner"] == x for r in rows)]
     keys = list(dict.fromkeys((r["kind"], r["states"], r["symbols"], r["n_train"]) for r in rows))
     head = (
         "| target | N per label | " + " | ".join(f"{x}: accepted / rejected (check)" for x in learners) + " |"
@@ -253,7 +263,11 @@ def gridworld(failures=(0, 10, 50), eps_values=("auto", 0.05), out: Path = OUT) 
                 ("synthesis-reach-smoothed", {}),
                 ("synthesis-reach-negatives", {}),
                 ("synthesis-reach-negatives", {"smooth": 0.0}),
+                ("synthesis-reach-edsm", {}),
+                ("synthesis-reach-edsm", {"smooth": 0.0}),
             ):
+                if method == "synthesis-reach-edsm" and eps != eps_values[0]:
+                    continue  # EDSM has no eps: its rows are the same for every value
                 name = method + (" smooth=0" if extra else "")
                 run = Path(d) / f"{f}-{len(rows)}"
                 lfd.train(method, data, seed=0, out=run, eval_episodes=20, eps=eps, **extra)
@@ -263,7 +277,7 @@ def gridworld(failures=(0, 10, 50), eps_values=("auto", 0.05), out: Path = OUT) 
                     e = exact(placed.policy, envs.make_mdp(layout))
                     rows.append(
                         {
-                            "eps": eps,
+                            "eps": "" if method == "synthesis-reach-edsm" else eps,
                             "failures": f,
                             "method": name,
                             "layout": layout,
@@ -305,7 +319,7 @@ def compare(eps_values=("auto", 0.05), out: Path = OUT, run: Path = Path("runs/c
         cfg = CompareConfig(
             **{**TINY, "settings": settings, "demo_sizes": (20,)},
             seeds=(0, 1, 2),
-            methods=(*syn, "bc"),
+            methods=(*syn, "synthesis-reach-edsm", "bc"),
             eval_envs=("SlipperyDistShift1-v0", "SlipperyDistShift3-v0", "SlipperyDistShift3a-v0"),
             n_failures=50,
         )
@@ -320,7 +334,9 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n-train", type=int, nargs="+", default=[1000, 10_000])
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    ap.add_argument("--edsm", action="store_true", help="also aalpy's run_EDSM (targets of <= 20 states)")
+    ap.add_argument(
+        "--aalpy-edsm", action="store_true", help="also aalpy's run_EDSM (targets of <= 20 states)"
+    )
     ap.add_argument("--out", default=str(OUT), help="the folder of the csv and json")
     ap.add_argument("--gridworld", action="store_true", help="item 4 on DistShift3a instead")
     ap.add_argument("--compare", action="store_true", help="item 4 in the comparison, with 50 failures")
@@ -336,4 +352,4 @@ if __name__ == "__main__":
     elif a.gridworld:
         gridworld(eps_values=tuple(e if e == "auto" else float(e) for e in a.eps), out=Path(a.out))
     else:
-        main(tuple(a.n_train), tuple(a.seeds), a.edsm, Path(a.out))
+        main(tuple(a.n_train), tuple(a.seeds), a.aalpy_edsm, Path(a.out))

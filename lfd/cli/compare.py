@@ -134,7 +134,7 @@ def compare(
         0,
         "--failures",
         help="also record this many failing episodes of the expert per pipeline, labelled rejected "
-        "(only synthesis-reach-negatives learns from them)",
+        "(only synthesis-reach-negatives and synthesis-reach-edsm learn from them)",
     ),
     failure_epsilon: float = typer.Option(
         0.3, "--failure-epsilon", help="the failures' random-action probability (1: a random policy)"

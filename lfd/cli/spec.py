@@ -12,6 +12,7 @@ import typer
 from automata import PDFA, Algo, PDFAError, TraceFileError, TraceFormat, learn_pdfa, read_traces, write_traces
 from automata.atomic import PNG, write_text_atomic
 from automata.draw import collapse_runs
+from automata.learn import NEGATIVE
 from lfd.cli._util import emit_json, fail, warn
 
 spec_app = typer.Typer(no_args_is_help=True, help="Learn specifications (PDFAs) from label traces.")
@@ -76,7 +77,8 @@ def learn(
         None,
         "--eps",
         help="the learner's parameter: ALERGIA's Hoeffding confidence (smaller merges more; default "
-        "0.05), MDI's alpha (default 2/n); or auto: chosen by 5-fold held-out likelihood of these traces",
+        "0.05), MDI's alpha (default 2/n) (edsm has none); or auto (alergia, "
+        "mdi): chosen by 5-fold held-out likelihood of these traces",
     ),
     out: Path = typer.Option(..., "--out", help="the learned PDFA (JSON)"),
     dot: Path | None = typer.Option(
@@ -97,7 +99,7 @@ def learn(
         fail(f"--holdout must be in [0, 1), got {holdout}")
     every, accepted = _read_labelled(traces, fmt)
     data = [t for t, a in zip(every, accepted) if a]
-    negatives = [t for t, a in zip(every, accepted) if not a] if algo is Algo.alergia_negative else None
+    negatives = [t for t, a in zip(every, accepted) if not a] if algo in NEGATIVE else None
     rejected = len(every) - len(data) - len(negatives or ())
     if not data:
         fail(f"{traces}: all {len(every)} traces are labelled rejected (0); there is nothing to learn from")

@@ -64,7 +64,7 @@ class CompareConfig:
         n_failures: failing episodes recorded beside the demonstrations, labelled rejected
             (:func:`lfd.demos.record_failures`: the expert with a random action at a fraction
             ``failure_epsilon`` of the steps, seeded past the demonstrations). Only learners that
-            learn from failures see them (``synthesis-reach-negatives``); 0: none.
+            learn from failures see them (``synthesis-reach-negatives``, ``synthesis-reach-edsm``); 0: none.
         failure_epsilon: the failures' random-action probability (1: a random policy).
     """
 

@@ -51,6 +51,17 @@ register(
     algo="alergia-negative",
     learn_from="both",
 )
+# the same from EDSM (evidence-driven state merging: the DFA consistent with both sets that the
+# merges with the most evidence give, with the accepted traces' frequencies)
+register(
+    "synthesis-reach-edsm",
+    "lfd.learners.synthesis:Synthesis",
+    objective="reach",
+    time_delta=0.01,
+    smooth=0.01,
+    algo="edsm",
+    learn_from="both",
+)
 # synthesis on a count model learned from 100k steps of exploration on every layout (steps counted)
 register("synthesis-reach-model", "lfd.learners.model_synthesis:ModelSynthesis")
 # hand-written specifications, to show what learning adds

@@ -28,6 +28,7 @@ import numpy as np
 
 from automata import PDFA, Algo, learn_pdfa
 from automata.atomic import write_json_atomic
+from automata.learn import NEGATIVE
 from envs import EnvSpec
 from lfd.demos import DemosError
 from lfd.learners.base import Fitted, Learner, setting, validate_fields
@@ -125,7 +126,7 @@ class SynthesisConfig:
         "accepted",
         "accepted: the demonstrations that reached the goal (a run that slid into lava is a rejected "
         "trace, not a specification); all: every demonstration; both: the ones that reached the goal "
-        "as accepted traces and the others as rejected ones (algo alergia-negative)",
+        "as accepted traces and the others as rejected ones (algo alergia-negative or edsm)",
     )
     stutter: float = setting(
         0.0,
@@ -145,12 +146,10 @@ class SynthesisConfig:
             raise ValueError(f"smooth must be in [0, 1), got {self.smooth}")
         if self.learn_from not in ("accepted", "all", "both"):
             raise ValueError(f"learn_from must be accepted, all or both, got {self.learn_from!r}")
-        if (self.learn_from == "both") != (
-            Algo(self.algo) is Algo.alergia_negative
-        ) and self.spec == "learned":
+        if (self.learn_from == "both") != (Algo(self.algo) in NEGATIVE) and self.spec == "learned":
             raise ValueError(
-                "learn_from=both needs algo=alergia-negative, the learner of rejected traces, and that "
-                f"learner needs learn_from=both (got learn_from={self.learn_from}, algo={Algo(self.algo).value})"
+                "learn_from=both needs algo=alergia-negative or edsm, the learners of rejected traces, and "
+                f"they need learn_from=both (got learn_from={self.learn_from}, algo={Algo(self.algo).value})"
             )
         from synthesis import Objective
 
@@ -220,7 +219,8 @@ class Synthesis(Learner):
         elif config.spec == "learned" and config.stutter > 0:
             base = learn_stuttered(traces, env.mdp(), config.stutter, algo=config.algo, eps=config.eps)
         elif config.spec == "learned":
-            base = learn_pdfa(traces, algo=config.algo, eps=config.eps, rejected=rejected or None)
+            eps = None if config.algo is Algo.edsm else config.eps  # EDSM has no parameter
+            base = learn_pdfa(traces, algo=config.algo, eps=eps, rejected=rejected or None)
         else:
             base = None
         learn_s = time.perf_counter() - t0

@@ -105,16 +105,15 @@ def test_rejected_traces_are_not_learned_as_accepted(tmp_path):
     assert r.exit_code == 2 and "labelled rejected" in r.stderr and not (tmp_path / "t.json").exists()
 
 
-def test_alergia_negative_learns_from_the_rejected_traces(tmp_path):
-    """--algo alergia-negative uses the rejected traces of the file: each gets probability 0."""
+@pytest.mark.parametrize("algo", ["alergia-negative", "edsm"])
+def test_learners_of_rejected_traces_learn_from_them(tmp_path, algo):
+    """--algo alergia-negative / edsm use the rejected traces of the file: each gets probability 0."""
     from automata import PDFA, read_labelled_traces
 
     p = tmp_path / "stamina.abbadingo"
     p.write_text("6 2\n1 1 a\n1 2 a a\n1 4 a a a a\n1 5 a a a a a\n0 3 a a a\n0 1 b\n")
     out = tmp_path / "s.json"
-    r = runner.invoke(
-        app, ["spec", "learn", str(p), "--algo", "alergia-negative", "--out", str(out), "--json"]
-    )
+    r = runner.invoke(app, ["spec", "learn", str(p), "--algo", algo, "--out", str(out), "--json"])
     assert r.exit_code == 0, r.output
     info = json.loads(r.stdout)
     assert info["rejected_learned_from"] == 2 and info["rejected_set_aside"] == 0
@@ -122,3 +121,13 @@ def test_alergia_negative_learns_from_the_rejected_traces(tmp_path):
     A = PDFA.load(out)
     traces, accepted = read_labelled_traces(p)
     assert [A.prob(t) > 0 for t in traces] == accepted
+
+
+def test_edsm_has_no_eps(tmp_path):
+    p = tmp_path / "stamina.abbadingo"
+    p.write_text("2 2\n1 1 a\n0 1 b\n")
+    r = runner.invoke(
+        app, ["spec", "learn", str(p), "--algo", "edsm", "--eps", "0.1", "--out", str(tmp_path / "s.json")]
+    )
+    assert r.exit_code == 2 and "edsm has no parameter" in r.stderr and "Traceback" not in r.output
+    assert not (tmp_path / "s.json").exists()

@@ -1,0 +1,115 @@
+"""EDSM: evidence-driven state merging of accepted and rejected traces, and its PDFA.
+
+K. J. Lang, B. A. Pearlmutter and R. A. Price, "Results of the Abbadingo One DFA learning
+competition and a new evidence-driven state merging algorithm", ICGI 1998 (LNCS 1433), the
+*blue-fringe* variant. It learns a DFA consistent with both sets of traces; the PDFA takes that
+DFA's support and estimates its probabilities from the accepted traces.
+
+**The DFA.** The prefix tree of both sets (:func:`automata.fpta.build_fpta` with ``rejected=``)
+has a label per node: *accepting* where an accepted trace ends, *rejecting* where a rejected one
+ends, none otherwise. Red states are final; blue states are the children of red states that are
+not red; below a blue state hangs its subtree. The root is red. Each round, every blue state
+``b`` is tried against every red state ``r``: ``b`` is merged into ``r`` (the edge into ``b`` now
+goes to ``r``) and ``b``'s subtree is *folded* into the automaton from ``r`` (for each ``x``-child
+``c`` of a folded node ``n`` whose state ``q`` has an ``x``-successor ``d``, fold ``c`` into ``d``;
+else ``c`` becomes ``q``'s ``x``-child), and undone. A merge that puts an accepting and a rejecting
+node in one state is inconsistent; the others score the number of labelled nodes folded into a
+state of the same label, the *evidence* for the merge. If some blue state (taken in prefix order:
+shortest, then least) has no consistent merge, it turns red (its merges were all refuted);
+otherwise the merge with the highest score is made (ties: the first blue, then the first red).
+It stops when no blue state is left. Unlike ALERGIA (:mod:`automata.alergia`), which takes the
+*first* merge its test accepts, the order here is decided by the evidence, which is what makes
+EDSM generalise from sparse data (it won Abbadingo One); unlike RPNI, which also merges the
+first consistent pair, it does not commit early merges that only lack a refutation.
+
+EDSM has no parameter. (A common variant also turns a blue state red when its best merge scores
+below a threshold; on traces that end rarely, as here, most blue states then score 0 and turn
+red, and the automaton grows towards the prefix tree: we measured it to be impractically slow.)
+
+**The PDFA.** The red states and their transitions are the DFA. The accepted traces are run
+through it: the transitions they take, with their counts, and the states where they end, with
+theirs, give ``P = count / total`` and ``F = stops / total`` per state (the ALERGIA estimate on
+the merged automaton). A transition that only rejected traces take is not a transition of the
+PDFA, and states that accepted traces never reach are dropped. So every rejected training trace
+has probability 0: it ends in a rejecting state (where no accepted trace ends, ``F = 0``) or
+leaves the accepted traces' transitions.
+
+The kernel (:func:`automata.kernels.edsm`) keeps the automaton as a ``[M, |Sigma|]`` successor
+table over the ``M`` tree nodes and folds on an explicit stack, logging every change so that a
+tentative merge is undone in the time it took: a round costs ``O(red x |Sigma| x M)`` at worst.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+
+import numpy as np
+
+from automata.alergia import pdfa_from_counts
+from automata.fpta import FPTA
+from automata.pdfa import PDFA
+
+
+def edsm_dfa(fpta: FPTA) -> tuple[np.ndarray, np.ndarray]:
+    """The blue-fringe EDSM DFA of a labelled prefix tree (module docstring).
+
+    Args:
+        fpta: from ``build_fpta(accepted, rejected)`` (without rejected traces every merge is
+            consistent, and the result is the one-state automaton of the accepted symbols).
+
+    Returns:
+        ``(red, delta)``: ``red[i]``, the tree node of state ``i`` (the root first), and
+        ``delta[i, x]`` (``[R, |Sigma|]``), the state reached from ``i`` on symbol ``x`` (-1 if none).
+    """
+    from automata import kernels
+
+    K = max(len(fpta.alphabet), 1)
+    neg = fpta.rejected if fpta.rejected is not None else np.zeros(fpta.n_nodes, dtype=np.int64)
+    return kernels.edsm(fpta.first_child, fpta.n_children, fpta.sym, fpta.stops, neg, K)
+
+
+def edsm(fpta: FPTA, alphabet: Sequence[str] | None = None) -> PDFA:
+    """The PDFA of the EDSM DFA with the accepted traces' frequencies (module docstring).
+
+    Args:
+        fpta: the prefix tree of the accepted and rejected traces.
+        alphabet: the PDFA's alphabet (default the tree's).
+
+    Returns:
+        The PDFA; its states are the DFA's states that accepted traces reach, in the DFA's order
+        (the initial state first).
+    """
+    _, delta = edsm_dfa(fpta)
+    R, K = delta.shape
+    # Run the tree through the DFA: node n is in state state[n] (parents come first, breadth-first).
+    state = np.empty(fpta.n_nodes, dtype=np.int64)
+    state[0] = 0
+    counts = np.zeros((R, K), dtype=np.int64)
+    stops = np.zeros(R, dtype=np.int64)
+    parent, sym = fpta.parent, fpta.sym
+    if fpta.n_nodes > 1:
+        # Breadth-first: one level at a time, vectorised.
+        depth = fpta.depth
+        order = np.argsort(depth[1:], kind="stable") + 1
+        bounds = np.searchsorted(depth[order], np.arange(1, int(depth.max()) + 2))
+        for lo, hi in itertools.pairwise(bounds):
+            nodes = order[lo:hi]
+            src = state[parent[nodes]]
+            state[nodes] = delta[src, sym[nodes]]
+            np.add.at(counts, (src, sym[nodes]), fpta.count[nodes])
+    np.add.at(stops, state, fpta.stops)
+    targets = np.where(counts > 0, delta, -1)
+    # Keep the states the accepted traces reach.
+    keep = np.zeros(R, dtype=bool)
+    keep[0] = True
+    frontier = [0]
+    while frontier:
+        q = frontier.pop()
+        for t in targets[q][targets[q] >= 0]:
+            if not keep[t]:
+                keep[t] = True
+                frontier.append(int(t))
+    index = np.cumsum(keep) - 1
+    targets = np.where(targets >= 0, index[np.maximum(targets, 0)], -1)[keep]
+    return pdfa_from_counts(fpta.alphabet, counts[keep], targets, stops[keep], alphabet)

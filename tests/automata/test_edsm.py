@@ -1,0 +1,187 @@
+"""EDSM (automata.edsm): the compiled kernel against a plain reference, identification of known
+DFAs from a complete sample, and the guarantee on rejected training traces."""
+
+import copy
+import itertools
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from automata import Algo, build_fpta, learn_pdfa
+from automata.edsm import edsm_dfa
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+
+
+def reference(accepted, rejected):
+    """Blue-fringe EDSM written plainly (nodes are prefixes; every candidate merge is made on a
+    deep copy): returns ``(red prefixes in the order they turned red, delta as {(i, x): j})``."""
+    acc, rej = set(map(tuple, accepted)), set(map(tuple, rejected))
+    alphabet = sorted({x for t in acc | rej for x in t})
+    xi = {x: i for i, x in enumerate(alphabet)}
+    kids, label = {(): {}}, {}
+    for t in list(acc) + list(rej):
+        for j in range(len(t)):
+            kids.setdefault(t[: j + 1], {})
+            kids[t[:j]][t[j]] = t[: j + 1]
+    for t in acc:
+        label[t] = 1
+    for t in rej:
+        label.setdefault(t, 2)
+    key = {p: (len(p), tuple(xi[x] for x in p)) for p in kids}
+
+    def merge(A, r, b, p, x):
+        """Fold ``b`` (``p``'s ``x``-child) into ``r`` in ``A``; the score, or None on a conflict."""
+        kd, lab = A
+        kd[p][x] = r
+        stack, score = [(r, b)], 0
+        while stack:
+            q, n = stack.pop()
+            if n in lab:
+                if q not in lab:
+                    lab[q] = lab[n]
+                elif lab[q] != lab[n]:
+                    return None
+                else:
+                    score += 1
+            for y in alphabet:  # in symbol order, as the kernel
+                if y not in kd[n]:
+                    continue
+                c = kd[n][y]
+                if y in kd[q]:
+                    stack.append((kd[q][y], c))
+                else:
+                    kd[q][y] = c
+        return score
+
+    A = (kids, label)
+    red = [()]
+    while True:
+        blues = []
+        for r in red:
+            for y in alphabet:
+                c = A[0][r].get(y)
+                if c is not None and c not in red and c not in [b for b, _, _ in blues]:
+                    blues.append((c, r, y))
+        if not blues:
+            break
+        blues.sort(key=lambda t: key[t[0]])
+        best, promoted = None, False
+        for b, p, y in blues:
+            scores = [merge(copy.deepcopy(A), r, b, p, y) for r in red]
+            if all(s is None for s in scores):
+                red.append(b)
+                promoted = True
+                break
+            for r, s in zip(red, scores):
+                if s is not None and (best is None or s > best[0]):
+                    best = (s, r, b, p, y)
+        if not promoted:
+            _, r, b, p, y = best
+            merge(A, r, b, p, y)
+    index = {q: i for i, q in enumerate(red)}
+    delta = {(i, xi[y]): index[c] for i, q in enumerate(red) for y, c in A[0][q].items()}
+    return red, delta
+
+
+def random_labelled(seed):
+    rng = np.random.default_rng(seed)
+    syms = ["a", "b", "c"][: int(rng.integers(1, 4))]
+    acc = [list(rng.choice(syms, size=int(rng.integers(0, 6)))) for _ in range(int(rng.integers(1, 40)))]
+    rej = [list(rng.choice(syms, size=int(rng.integers(0, 7)))) for _ in range(int(rng.integers(1, 40)))]
+    seen = set(map(tuple, acc))
+    rej = [r for r in rej if tuple(r) not in seen]
+    return acc, rej or [[*acc[0], syms[0], syms[0], syms[0], syms[0], syms[0], syms[0]]]
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_kernel_is_the_reference(seed):
+    acc, rej = random_labelled(seed)
+    f = build_fpta(acc, rej)
+    red, delta = edsm_dfa(f)
+    ref_red, ref_delta = reference(acc, rej)
+    assert [tuple(f.prefix(int(n))) for n in red] == ref_red
+    got = {
+        (i, x): int(delta[i, x])
+        for i in range(delta.shape[0])
+        for x in range(delta.shape[1])
+        if delta[i, x] >= 0
+    }
+    assert got == ref_delta
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_rejected_training_traces_get_probability_zero(seed):
+    acc, rej = random_labelled(seed)
+    A = learn_pdfa(acc, "edsm", rejected=rej)
+    assert np.isneginf(A.log_prob(rej)).all()
+    assert np.isfinite(A.log_prob(acc)).all()
+
+
+def _target(seed, n=5, k=2):
+    from labelled import random_dfa
+
+    return random_dfa(n, k, 0.5, np.random.default_rng(seed))
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_a_complete_sample_identifies_the_target(seed):
+    """Every string of up to 7 symbols, labelled by a random 5-state DFA: the learned PDFA's
+    support is the target's language on every string of up to 10 symbols (brute force)."""
+    dfa = _target(seed)
+    words = [list(w) for n in range(8) for w in itertools.product(dfa.alphabet, repeat=n)]
+    acc = [w for w in words if dfa.accepts(w)]
+    rej = [w for w in words if not dfa.accepts(w)]
+    A = learn_pdfa(acc, "edsm", rejected=rej)
+    test = [list(w) for n in range(11) for w in itertools.product(dfa.alphabet, repeat=n)]
+    assert list(np.isfinite(A.log_prob(test))) == [dfa.accepts(w) for w in test]
+
+
+def test_known_targets_where_first_consistent_merging_fails():
+    """The study's 10-state, 4-symbol DFA target (seed 0) and 20-state one (seed 1) from 1,000
+    traces of each label: the issue's check (>= 99% of held-out accepted traces accepted, >= 99%
+    of held-out rejected ones rejected) holds with EDSM, where alergia-negative misses it."""
+    from labelled import make_problem, pdfa_accepts, rates
+    from study_negatives import suite
+
+    specs = {s.name: s for s in suite()}
+    for name in ("dfa-10x4-s0", "dfa-20x4-s1"):
+        p = make_problem(specs[name], n_train=1000)
+        E = learn_pdfa(p.train_accepted, "edsm", rejected=p.train_rejected)
+        r = rates(pdfa_accepts(E, p.test_accepted), pdfa_accepts(E, p.test_rejected))
+        assert r["accepted_rate"] >= 0.99 and r["rejected_rate"] >= 0.99, (name, r)
+        N = learn_pdfa(p.train_accepted, "alergia-negative", rejected=p.train_rejected)
+        rn = rates(pdfa_accepts(N, p.test_accepted), pdfa_accepts(N, p.test_rejected))
+        assert min(rn["accepted_rate"], rn["rejected_rate"]) < 0.99, (name, rn)
+
+
+def test_probabilities_are_the_accepted_frequencies():
+    """``a`` 3 times and ``a a`` once accepted, ``b`` and ``a b`` rejected: merging ``a`` into the
+    root has the most evidence (``a a`` with ``a``, ``a b`` with ``b``), then ``b`` cannot merge
+    with the accepting root and turns red; only rejected traces take ``b``, so the PDFA is one
+    state looping on ``a``: 5 emissions of ``a`` and 4 stops, ``P(a) = 5/9``, ``F = 4/9``."""
+    A = learn_pdfa([["a"]] * 3 + [["a", "a"]], "edsm", rejected=[["b"], ["a", "b"]])
+    assert A.n_states == 1 and A.alphabet == ("a", "b")
+    assert A.P[0] == pytest.approx([5 / 9, 0.0]) and A.F[0] == pytest.approx(4 / 9)
+    assert A.delta[0, 0] == 0 and A.delta[0, 1] == -1
+    red, delta = edsm_dfa(build_fpta([["a"]] * 3 + [["a", "a"]], [["b"], ["a", "b"]]))
+    assert len(red) == 2 and delta[0, 0] == 0 and delta[0, 1] == 1  # the DFA keeps the rejecting state
+
+
+def test_same_data_same_result_and_bad_input():
+    acc, rej = random_labelled(3)
+    a, b = learn_pdfa(acc, "edsm", rejected=rej), learn_pdfa(acc, "edsm", rejected=rej)
+    assert np.array_equal(a.delta, b.delta) and np.array_equal(a.P, b.P) and np.array_equal(a.F, b.F)
+    with pytest.raises(ValueError, match="no parameter"):
+        learn_pdfa(acc, Algo.edsm, eps=0.05, rejected=rej)
+    with pytest.raises(ValueError, match="both accepted and rejected"):
+        learn_pdfa([["a"]], "edsm", rejected=[["a"]])
+
+
+def test_without_rejected_traces_it_learns_one_state_and_says_so(caplog):
+    with caplog.at_level("WARNING", logger="automata.learn"):
+        A = learn_pdfa([["a", "b"], ["b"], ["a", "a", "b"]], "edsm")
+    assert A.n_states == 1 and "without rejected traces" in caplog.text
+    assert np.isfinite(A.log_prob([["b", "a", "b", "b"]]))

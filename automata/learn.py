@@ -224,6 +224,34 @@ def learn_fpta(
     raise ValueError(f"{algo.value} is not a native learner; use learn_pdfa")
 
 
+def resolve_eps(traces: Sequence[Sequence[str]], algo: Algo | str, eps: float | str | None) -> float:
+    """The number :func:`learn_pdfa` learns with: ``eps`` itself (a numeric string read as a
+    number), :func:`default_eps` for None, or for ``"auto"`` the value :func:`automata.select.select_eps`
+    chooses on ``traces`` (5-fold, fewer for fewer traces; the default for a single trace, with a
+    warning). Validated by :func:`check_eps`."""
+    algo = Algo(algo)
+    if isinstance(eps, str) and eps != "auto":
+        try:
+            eps = float(eps)
+        except ValueError:
+            raise ValueError(f"eps must be a number or 'auto', got {eps!r}") from None
+    if eps is None:
+        eps = default_eps(algo, len(traces))
+    elif eps == "auto":
+        from automata.select import select_eps
+
+        if len(traces) < 2:
+            # nothing can be held out of one trace: fall back to the default
+            eps = default_eps(algo, len(traces))
+            log.warning("%s: eps=auto needs 2 traces to hold one out; 1 given, using eps=%g", algo.value, eps)
+        else:
+            base = Algo.alergia if algo is Algo.alergia_negative else algo
+            sel = select_eps(traces, k=min(5, len(traces)), algo=base)
+            log.info("%s: eps=auto chose %g", algo.value, sel.chosen)
+            eps = sel.chosen
+    return check_eps(algo, eps)
+
+
 def learn_pdfa(
     traces: Iterable[Sequence[str]],
     algo: Algo | str = Algo.alergia,
@@ -266,26 +294,7 @@ def learn_pdfa(
         raise ValueError(f"edsm has no parameter; eps={eps!r} is for alergia and mdi")
     if algo is Algo.edsm and not rejected:
         log.warning("edsm without rejected traces: every merge is consistent, so it learns one state")
-    if isinstance(eps, str) and eps != "auto":
-        try:
-            eps = float(eps)
-        except ValueError:
-            raise ValueError(f"eps must be a number or 'auto', got {eps!r}") from None
-    if eps is None:
-        eps = default_eps(algo, len(traces))
-    elif eps == "auto":
-        from automata.select import select_eps
-
-        if len(traces) < 2:
-            # nothing can be held out of one trace: fall back to the default
-            eps = default_eps(algo, len(traces))
-            log.warning("%s: eps=auto needs 2 traces to hold one out; 1 given, using eps=%g", algo.value, eps)
-        else:
-            base = Algo.alergia if algo is Algo.alergia_negative else algo
-            sel = select_eps(traces, k=min(5, len(traces)), algo=base)
-            log.info("%s: eps=auto chose %g", algo.value, sel.chosen)
-            eps = sel.chosen
-    eps = check_eps(algo, eps)
+    eps = resolve_eps(traces, algo, eps)
     if algo in NATIVE:
         fpta = build_fpta(traces, rejected if algo in NEGATIVE else None)
         if alphabet is not None:

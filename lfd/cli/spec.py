@@ -12,7 +12,7 @@ import typer
 from automata import PDFA, Algo, PDFAError, TraceFileError, TraceFormat, learn_pdfa, read_traces, write_traces
 from automata.atomic import PNG, write_text_atomic
 from automata.draw import collapse_runs
-from automata.learn import NEGATIVE
+from automata.learn import NEGATIVE, resolve_eps
 from lfd.cli._util import emit_json, fail, warn
 
 spec_app = typer.Typer(no_args_is_help=True, help="Learn specifications (PDFAs) from label traces.")
@@ -114,7 +114,9 @@ def learn(
     eps_value = _eps_or_fail(eps)
     t0 = time.perf_counter()
     try:
-        A = learn_pdfa(data, algo=algo, eps=eps_value, rejected=negatives)
+        # the number learned with (what auto chose), reported; edsm has none
+        chosen = eps_value if algo is Algo.edsm else resolve_eps(data, algo, eps_value)
+        A = learn_pdfa(data, algo=algo, eps=chosen, rejected=negatives)
     except ValueError as e:
         fail(f"{traces}: {e}")
     secs = time.perf_counter() - t0
@@ -123,7 +125,8 @@ def learn(
     info = {
         "out": str(out),
         "algo": algo.value,
-        "eps": eps_value,
+        "eps": chosen,
+        "eps_requested": eps_value,
         "n_traces": len(data),
         "rejected_set_aside": rejected,
         "rejected_learned_from": len(negatives or ()),

@@ -131,3 +131,20 @@ def test_edsm_has_no_eps(tmp_path):
     )
     assert r.exit_code == 2 and "edsm has no parameter" in r.stderr and "Traceback" not in r.output
     assert not (tmp_path / "s.json").exists()
+
+
+def test_json_reports_the_eps_that_auto_chose(tmp_path):
+    """--eps auto: --json gives the number learned with (the one select_eps chooses on the same
+    traces) and what was asked for; the PDFA is the one learned with that number."""
+    from automata import PDFA, isomorphic, learn_pdfa, read_traces, select_eps
+
+    p = tmp_path / "t.txt"
+    p.write_text("".join("a " * n + "b\n" for n in (1, 2, 2, 3, 3, 3, 4, 5, 1, 2)))
+    out = tmp_path / "s.json"
+    r = runner.invoke(app, ["spec", "learn", str(p), "--eps", "auto", "--out", str(out), "--json"])
+    assert r.exit_code == 0, r.output
+    info = json.loads(r.stdout)
+    traces = read_traces(p)
+    chosen = select_eps(traces, k=5).chosen
+    assert info["eps_requested"] == "auto" and info["eps"] == chosen
+    assert isomorphic(PDFA.load(out), learn_pdfa(traces, eps=chosen))

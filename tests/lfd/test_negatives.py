@@ -36,10 +36,11 @@ def trained(tmp_path_factory, oracle_demos, oracle_failures):
         ("synthesis-reach-smoothed", {}),
         ("synthesis-reach-negatives", {}),
         ("unsmoothed", {"smooth": 0.0}),
+        ("synthesis-reach-edsm", {}),
     ):
         method = "synthesis-reach-negatives" if name == "unsmoothed" else name
         d = tmp_path_factory.mktemp(name)
-        res = lfd.train(method, demos, seed=0, out=d, eval_episodes=20, eps=EPS, **extra)
+        res = lfd.train(method, demos, seed=0, out=d, eval_episodes=20, eps=EPS, **extra)  # edsm ignores eps
         placed = policy_for_env(load(d / "policy.json"), DS3A)
         assert placed.replanned
         out[name] = (res, lfd.learners.get(method).learner().spec(d), exact(placed.policy, mdp))
@@ -59,10 +60,25 @@ def test_combined_spec_allows_the_unseen_waypoint_and_forbids_lava(trained):
     assert trained["unsmoothed"][2].p_success == 0.0
 
 
-def test_combined_spec_rejects_every_failure(trained, oracle_failures, oracle_demos):
-    spec = trained["synthesis-reach-negatives"][1]
+@pytest.mark.parametrize("method", ["synthesis-reach-negatives", "synthesis-reach-edsm"])
+def test_combined_spec_rejects_every_failure(trained, oracle_failures, oracle_demos, method):
+    spec = trained[method][1]
     assert np.isneginf(spec.log_prob(oracle_failures.labels)).all()
     assert np.isfinite(spec.log_prob(oracle_demos.labels)).all()
+
+
+def test_edsm_learns_empty_until_goal_never_lava(trained):
+    """From the same demonstrations and failures EDSM learns two states: ``empty`` loops until
+    ``atGoal``, after which the trace ends, and ``lava`` has probability 0; replanned on DistShift3a
+    (``a`` smoothed in) it reaches the goal at the layout's optimal return with P(lava) 0."""
+    res, spec, e = trained["synthesis-reach-edsm"]
+    assert spec.n_states == 2 and set(spec.alphabet) == {"empty", "atGoal", "lava"}
+    assert spec.prob(["empty"] * 20 + ["atGoal"]) > 0 and spec.prob(["empty"] * 3) == 0
+    assert spec.prob(["empty", "lava", "empty", "atGoal"]) == 0
+    mdp = envs.make_mdp(DS3A)
+    assert e.p_success >= 0.99 and e.p_lava < 1e-12
+    assert e.expected_return == pytest.approx(mdp.optimal_value, abs=1e-6)
+    assert res.info["rejected_traces_learned_from"] == 50
 
 
 def test_lava_is_unsafe_for_the_combined_spec_and_unseen_for_the_smoothed_one(trained):

@@ -5,7 +5,8 @@ A demonstrations directory holds:
 * ``trajectories/``: imitation's trajectory format (a HuggingFace dataset, read
   with ``imitation.data.serialize.load``). ``obs`` are the compact observations
   ``[T+1, W+H+4]``, ``acts`` ``[T]``, ``rews`` ``[T]``, and ``infos[t]`` holds
-  the ``state`` index and ``label`` reached at step ``t+1``.
+  the ``state`` index and ``label`` reached at step ``t+1`` (and, for demonstrations
+  on several layouts, the ``layout``'s name).
 * ``traces.jsonl`` and ``traces.abbadingo``: the label traces, following the
   convention of :mod:`automata.traces` (the start cell's label first, the label
   of the last cell reached last).
@@ -16,6 +17,14 @@ A demonstrations directory holds:
   trajectory (for MCE-IRL and for checks; ``states[i][0]`` is where it started).
 
 The whole directory is written into a temporary folder and renamed into place.
+
+**Demonstrations on several layouts** (:func:`record_layout_demos`; ``lfd demos record oracle
+--env generated:train:0-99``) are one directory too: ``meta.json`` then also holds ``layouts``
+(every layout's :meth:`envs.EnvSpec.to_dict`, so each trajectory's layout is named by its map and
+dynamics) and ``layout_of`` (``[n]``, the index into ``layouts`` of every trajectory). A
+trajectory's states are those of its own layout's model, and ``env`` is the first layout (the one
+a learner is evaluated on unless told otherwise, :meth:`Demos.with_env`). The trace files hold
+every trajectory's trace, in order, so that ALERGIA learns one specification from all of them.
 
 **Failures** (:func:`record_failures`): episodes of a noisy version of a policy
 (:class:`NoisyPolicy`: a uniformly random action with probability ``epsilon`` at each step) or of
@@ -31,6 +40,7 @@ synthesis learners), so that an imitation learner never imitates a recorded fail
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import shutil
@@ -44,8 +54,8 @@ import numpy as np
 import envs
 from automata import TraceFormat, write_traces
 from automata.atomic import DIR_MODE, write_json_atomic
-from envs import CompactObsWrapper, EnvSpec, LayoutError
-from lfd.rollout import run_episode
+from envs import EnvSpec, LayoutError
+from lfd.rollout import policy_env, run_episode
 
 META, TRAJ_DIR, JSONL, ABBADINGO = "meta.json", "trajectories", "traces.jsonl", "traces.abbadingo"
 
@@ -57,7 +67,11 @@ class DemosError(ValueError):
 @dataclass
 class Demos:
     """``n`` recorded episodes on ``env``. ``states[i]`` ``[T_i+1]``, ``actions[i]`` ``[T_i]``,
-    ``rewards[i]`` ``[T_i]``, ``labels[i]`` ``T_i + 1`` label names."""
+    ``rewards[i]`` ``[T_i]``, ``labels[i]`` ``T_i + 1`` label names.
+
+    On several layouts, ``layouts`` holds them and ``layout_of[i]`` is the index into ``layouts``
+    of episode ``i`` (whose states are those of that layout's model); ``env`` is one of them, the
+    env a learner is evaluated on. On one layout ``layouts`` is empty (see :attr:`envs`)."""
 
     env: EnvSpec
     states: list[np.ndarray]
@@ -65,9 +79,77 @@ class Demos:
     rewards: list[np.ndarray]
     labels: list[list[str]]
     meta: dict = field(default_factory=dict)
+    layouts: tuple[EnvSpec, ...] = ()
+    layout_of: tuple[int, ...] = ()
+
+    def __post_init__(self) -> None:
+        self.layouts = tuple(self.layouts)
+        self.layout_of = tuple(int(i) for i in self.layout_of)
+        if self.layouts:
+            if len(self.layout_of) != len(self.states):
+                raise DemosError(
+                    f"{len(self.states)} demonstrations but {len(self.layout_of)} layout indices"
+                )
+            if self.layout_of and (min(self.layout_of) < 0 or max(self.layout_of) >= len(self.layouts)):
+                raise DemosError(f"a layout index is outside 0..{len(self.layouts) - 1}")
+            shas = [e.sha256 for e in self.layouts]
+            if len(set(shas)) != len(shas):
+                raise DemosError("a layout is listed twice among the demonstrations' layouts")
+            if self.env.sha256 not in shas:
+                raise DemosError(f"{self.env.name} is not one of the demonstrations' layouts")
+        elif self.layout_of:
+            raise DemosError("layout indices without layouts")
 
     def __len__(self) -> int:
         return len(self.states)
+
+    @property
+    def envs(self) -> tuple[EnvSpec, ...]:
+        """The layouts the demonstrations were recorded on (``(env,)`` for one)."""
+        return self.layouts or (self.env,)
+
+    @property
+    def n_layouts(self) -> int:
+        return len(self.envs)
+
+    @property
+    def layout_index(self) -> np.ndarray:
+        """``[n]`` int64: the index into :attr:`envs` of each demonstration's layout."""
+        return np.asarray(self.layout_of if self.layouts else [0] * len(self), dtype=np.int64)
+
+    def env_of(self, i: int) -> EnvSpec:
+        """The layout demonstration ``i`` was recorded on."""
+        return self.envs[int(self.layout_index[i])]
+
+    def _same(self, env, states, actions, rewards, labels, meta, layout_of) -> Demos:
+        """Demonstrations on this one's layouts (those ``layout_of`` uses, in order; one layout: none)."""
+        if not self.layouts:
+            return Demos(env, states, actions, rewards, labels, meta)
+        used = sorted(set(layout_of))
+        if len(used) == 1:
+            only = self.layouts[used[0]]
+            return Demos(only, states, actions, rewards, labels, meta)
+        where = {j: k for k, j in enumerate(used)}
+        layouts = tuple(self.layouts[j] for j in used)
+        if env.sha256 not in {e.sha256 for e in layouts}:
+            env = layouts[0]
+        return Demos(env, states, actions, rewards, labels, meta, layouts, [where[j] for j in layout_of])
+
+    def on_layouts(self, k: int) -> Demos:
+        """The demonstrations recorded on the first ``k`` of :attr:`envs` (e.g. 1 of 10 of 100)."""
+        if not 1 <= k <= self.n_layouts:
+            raise DemosError(f"asked for the demonstrations of {k} layouts, have {self.n_layouts}")
+        keep = [i for i, j in enumerate(self.layout_index) if j < k]
+        return self._pick(keep)
+
+    def with_env(self, env: str | EnvSpec) -> Demos:
+        """The same demonstrations with ``env`` (one of their layouts) as the env to evaluate on."""
+        spec = EnvSpec.resolve(env)
+        match = [e for e in self.envs if e.sha256 == spec.sha256]
+        if not match:
+            shown = self.envs[0].name + (f" and {self.n_layouts - 1} more" if self.n_layouts > 1 else "")
+            raise DemosError(f"demonstrations recorded on {shown}, not {spec.name}")
+        return dataclasses.replace(self, env=match[0])
 
     @property
     def env_id(self) -> str:
@@ -82,8 +164,11 @@ class Demos:
     def accepted(self) -> list[bool]:
         """Whether each demonstration succeeded: it ended in a rewarding terminal state (the goal).
         The others (lava, the time limit) are rejected traces."""
-        mdp = self.env.mdp()
-        return [bool(mdp.terminal[s[-1]] and mdp.R[s[-1]] > 0) for s in self.states]
+        mdps = [e.mdp() for e in self.envs]
+        return [
+            bool(m.terminal[s[-1]] and m.R[s[-1]] > 0)
+            for s, m in zip(self.states, (mdps[j] for j in self.layout_index))
+        ]
 
     @property
     def accepted_traces(self) -> list[list[str]]:
@@ -108,8 +193,15 @@ class Demos:
         meta["failure_episodes"] = [where[i] for i in self.failure_episodes if i in where]
         if not meta["failure_episodes"]:
             del meta["failure_episodes"]
-        return Demos(
-            self.env, pick(self.states), pick(self.actions), pick(self.rewards), pick(self.labels), meta
+        layout_of = [int(self.layout_index[i]) for i in keep]
+        return self._same(
+            self.env,
+            pick(self.states),
+            pick(self.actions),
+            pick(self.rewards),
+            pick(self.labels),
+            meta,
+            layout_of,
         )
 
     def only_accepted(self) -> Demos:
@@ -122,7 +214,9 @@ class Demos:
     def concat(self, other: Demos) -> Demos:
         """These episodes followed by ``other``'s, recorded on the same env (e.g. the failures of
         :func:`record_failures`); ``meta`` is this one's, with ``other``'s under ``"appended"``."""
-        if other.env.sha256 != self.env.sha256:
+        if [e.sha256 for e in other.envs] != [e.sha256 for e in self.envs] and not (
+            other.n_layouts == 1 and self.n_layouts == 1 and other.env.sha256 == self.env.sha256
+        ):
             raise DemosError(f"cannot join episodes of {other.env.name} to demonstrations of {self.env.name}")
         meta = dict(self.meta, n=len(self) + len(other))
         skip = ("n", "failure_episodes")
@@ -140,6 +234,8 @@ class Demos:
             self.rewards + other.rewards,
             self.labels + other.labels,
             meta,
+            self.layouts,
+            self.layout_of + other.layout_of,
         )
 
     def subset(self, k: int) -> Demos:
@@ -161,28 +257,46 @@ class Demos:
             out.append((s, a, r))
         return out
 
-    def to_imitation(self, mdp=None, fixed_horizon: bool = False, obs: str = "compact"):
+    def to_imitation(self, mdp=None, fixed_horizon: bool = False, obs="compact", union_states: bool = False):
         """imitation ``TrajectoryWithRew`` list.
 
-        ``obs="compact"`` gives one-hot features, ``"index"`` state indices. With
-        ``fixed_horizon=True`` every trajectory is padded to ``H`` steps (:meth:`padded`),
-        as imitation needs when the learner runs under :class:`envs.FixedHorizonWrapper`.
+        ``obs="compact"`` gives one-hot features ``[T+1, W+H+4]``, ``"index"`` state indices
+        ``[T+1]``, and an :class:`envs.ObsConfig` (or :class:`envs.ObsType`) that observation of
+        each state, computed on the trajectory's own layout (:func:`envs.observation_table`), e.g.
+        the flat egocentric view ``[T+1, 147]``. With ``fixed_horizon=True`` every trajectory is
+        padded to ``H`` steps (:meth:`padded`), as imitation needs when the learner runs under
+        :class:`envs.FixedHorizonWrapper`. ``mdp`` (one layout's model) may be given only for
+        demonstrations of one layout. ``infos[t]["state"]`` is the state in its layout's model,
+        or with ``union_states`` in the union of :attr:`envs` (:func:`envs.union_mdp`, in order).
         """
         from imitation.data.types import TrajectoryWithRew
 
-        mdp = mdp or self.env.mdp()
+        if mdp is not None and self.n_layouts > 1:
+            raise DemosError(f"these demonstrations span {self.n_layouts} layouts; they have no one model")
+        mdps = [mdp] if mdp is not None else [e.mdp() for e in self.envs]
+        if isinstance(obs, str) and obs == "index" and self.n_layouts > 1 and not union_states:
+            raise DemosError("the state indices of several layouts are not one observation")
+        plain = isinstance(obs, str) and obs in ("compact", "index")
+        tables = [None if plain else np.asarray(envs.observation_table(m, obs)) for m in mdps]
+        offsets = np.concatenate([[0], np.cumsum([m.n_states for m in mdps])])
         if fixed_horizon:
-            trajs = self.padded(mdp.horizon)
+            trajs = self.padded(mdps[0].horizon)
         else:
             trajs = [
                 (np.asarray(s), np.asarray(a), np.asarray(r, dtype=np.float32))
                 for s, a, r in zip(self.states, self.actions, self.rewards)
             ]
         out = []
-        for s, a, r in trajs:
-            o = mdp.features[s] if obs == "compact" else s.copy()
+        for (s, a, r), j in zip(trajs, self.layout_index):
+            m, table, off = mdps[j], tables[j], int(offsets[j]) if union_states else 0
+            if table is not None:
+                o = table[s]
+            else:
+                o = m.features[s] if obs == "compact" else s + off
+            extra = {"layout": self.envs[j].name} if self.n_layouts > 1 else {}
             infos = np.array(
-                [{"state": int(x), "label": mdp.labels[mdp.label_of[x]]} for x in s[1:]], dtype=object
+                [{"state": int(x) + off, "label": m.labels[m.label_of[x]], **extra} for x in s[1:]],
+                dtype=object,
             )
             out.append(TrajectoryWithRew(obs=o, acts=a, infos=infos, terminal=True, rews=r))
         return out
@@ -236,7 +350,7 @@ def record_demos(
     ``i`` is seeded ``seed + i``. A policy recorded from random starts must act well from any
     state (the exact optimum of a Markov model does; for a task, :class:`lfd.tasks.TaskOracle`)."""
     spec = EnvSpec.resolve(env)
-    genv = CompactObsWrapper(envs.make_env(spec))
+    genv = policy_env(policy, envs.make_env(spec))
     mdp = genv.unwrapped.mdp
     starts = starts or Starts()
     S, A, R, L = [], [], [], []
@@ -255,6 +369,70 @@ def record_demos(
     return Demos(spec, S, A, R, L, meta)
 
 
+def record_layout_demos(
+    policy,
+    layouts,
+    n: int = 10,
+    seed: int = 0,
+    progress: Callable[[int], None] | None = None,
+) -> Demos:
+    """``n`` demonstrations on each of several layouts (see the module docstring), layout by
+    layout: episode ``i`` on layout ``j`` is seeded ``seed + j * n + i``.
+
+    Args:
+        policy: a policy to run on every layout (one whose observation fits each, such as a
+            policy over the egocentric view), or a function ``policy(spec) -> Policy`` giving
+            each layout's own (the oracle of each, ``lambda sp: oracle_policy(sp.mdp())``).
+        layouts: env names (ranges such as ``generated:train:0-99`` expanded,
+            :func:`envs.expand_env_names`) or :class:`envs.EnvSpec`; a layout given twice is refused.
+        n: demonstrations per layout.
+        progress: called with the number of demonstrations recorded so far.
+
+    Raises:
+        DemosError: no layouts, or one layout given twice.
+    """
+    specs = [EnvSpec.resolve(x) for x in _flat(layouts)]
+    if not specs:
+        raise DemosError("no layouts to record demonstrations on")
+    if n < 1:
+        raise DemosError(f"asked for {n} demonstrations per layout; give at least 1")
+    seen: dict[str, str] = {}
+    for sp in specs:
+        if sp.sha256 in seen:
+            raise DemosError(f"{sp.name} is the same layout as {seen[sp.sha256]}; give each layout once")
+        seen[sp.sha256] = sp.name
+    S, A, R, L, of = [], [], [], [], []
+    name = None
+    for j, sp in enumerate(specs):
+        pol = policy if hasattr(policy, "act") else policy(sp)
+        name = getattr(pol, "name", type(pol).__name__)
+        done = j * n
+        d = record_demos(
+            pol,
+            sp,
+            n=n,
+            seed=seed + j * n,
+            progress=None if progress is None else lambda k, done=done: progress(done + k),
+        )
+        S += d.states
+        A += d.actions
+        R += d.rewards
+        L += d.labels
+        of += [j] * n
+    meta = {"n": n * len(specs), "n_per_layout": n, "seed": seed, "policy": name}
+    if len(specs) == 1:
+        return Demos(specs[0], S, A, R, L, meta)
+    return Demos(specs[0], S, A, R, L, meta, tuple(specs), of)
+
+
+def _flat(layouts) -> list:
+    """``layouts`` with each name's ranges expanded in place (specs kept as they are)."""
+    out: list = []
+    for x in [layouts] if isinstance(layouts, str | EnvSpec) else list(layouts):
+        out += envs.expand_env_names([x]) if isinstance(x, str) else [x]
+    return out
+
+
 #: The default ``epsilon`` of :func:`record_failures`: a random action at 30% of the steps.
 FAILURE_EPSILON = 0.3
 
@@ -271,6 +449,7 @@ class NoisyPolicy:
         self.policy, self.n_actions, self.epsilon = policy, int(n_actions), float(epsilon)
         self.name = f"{getattr(policy, 'name', type(policy).__name__)}+epsilon={epsilon:g}"
         self.rng = np.random.default_rng(0)
+        self.obs_config = getattr(policy, "obs_config", None)  # it reads what the policy reads
 
     def reset(self, seed: int | None = None) -> None:
         self.policy.reset(seed)
@@ -311,7 +490,7 @@ def record_failures(
             1.0,
         )
     noisy = NoisyPolicy(policy, mdp.n_actions, epsilon)
-    genv = CompactObsWrapper(envs.make_env(spec))
+    genv = policy_env(policy, envs.make_env(spec))
     limit = 1000 * n if max_episodes is None else max_episodes
     S, A, R, L = [], [], [], []
     i = 0
@@ -384,6 +563,10 @@ def save_demos(demos: Demos, out_dir: str | Path) -> Path:
         meta["actions"] = [a.tolist() for a in demos.actions]
         meta["rewards"] = [r.tolist() for r in demos.rewards]
         meta["labels"] = demos.labels
+        if demos.layouts:
+            meta["format_version"] = 3
+            meta["layouts"] = [e.to_dict() for e in demos.layouts]
+            meta["layout_of"] = list(demos.layout_of)
         write_json_atomic(tmp / META, meta)
         os.chmod(tmp, DIR_MODE)  # mkdtemp made it 0700
         if out.is_dir():
@@ -418,24 +601,42 @@ def load_demos(demos_dir: str | Path, env: str | EnvSpec | None = None) -> Demos
         rewards = [np.asarray(r, dtype=np.float32) for r in meta.pop("rewards")]
         labels = meta.pop("labels")
         rec = EnvSpec.from_dict(meta.pop("env"), source=str(mp))
+        layouts = tuple(
+            EnvSpec.from_dict(e, source=f"{mp} (layouts[{i}])") for i, e in enumerate(meta.pop("layouts", []))
+        )
+        layout_of = [int(i) for i in meta.pop("layout_of", [])]
     except LayoutError as e:
         raise DemosError(str(e)) from None
     except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError, ValueError) as e:
         raise DemosError(f"{mp}: corrupt ({type(e).__name__}: {e})") from None
     if not states:
         raise DemosError(f"{d}: holds no demonstrations")
-    if env is not None:
-        want = EnvSpec.resolve(env)
-        if want.sha256 != rec.sha256:
-            raise DemosError(f"{d}: recorded on {rec.name}, not {want.name}")
-    S, A = rec.mdp().n_states, rec.mdp().n_actions
+    if layouts and (len(layout_of) != len(states) or min(layout_of) < 0 or max(layout_of) >= len(layouts)):
+        raise DemosError(f"{mp}: layout_of must give a layout index in 0..{len(layouts) - 1} per trajectory")
+    if layouts and rec.sha256 not in {e.sha256 for e in layouts}:
+        raise DemosError(f"{mp}: its env is not one of its layouts")
+    if not layouts and layout_of:
+        raise DemosError(f"{mp}: layout_of without layouts")
+    shapes = [(sp.mdp().n_states, sp.mdp().n_actions, sp.name) for sp in layouts or (rec,)]
     for i, (s, a, lab) in enumerate(zip(states, actions, labels)):
+        S, A, name = shapes[layout_of[i] if layouts else 0]
         if s.ndim != 1 or a.ndim != 1 or len(s) != len(a) + 1 or len(lab) != len(s):
             raise DemosError(f"{mp}: trajectory {i} has inconsistent lengths")
         if len(s) and (s.min() < 0 or s.max() >= S):
-            raise DemosError(
-                f"{mp}: trajectory {i} has a state outside 0..{S - 1} ({rec.name} has {S} states)"
-            )
+            raise DemosError(f"{mp}: trajectory {i} has a state outside 0..{S - 1} ({name} has {S} states)")
         if len(a) and (a.min() < 0 or a.max() >= A):
             raise DemosError(f"{mp}: trajectory {i} has an action outside 0..{A - 1}")
-    return Demos(rec, states, actions, rewards, labels, meta)
+    try:
+        demos = Demos(rec, states, actions, rewards, labels, meta, layouts, layout_of)
+    except DemosError as e:
+        raise DemosError(f"{mp}: {e}") from None
+    if env is not None:
+        want = EnvSpec.resolve(env)
+        if not layouts and want.sha256 != rec.sha256:
+            raise DemosError(f"{d}: recorded on {rec.name}, not {want.name}")
+        if layouts:
+            try:
+                demos = demos.with_env(want)
+            except DemosError as e:
+                raise DemosError(f"{d}: {e}") from None
+    return demos

@@ -10,8 +10,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 import envs
-from envs import CompactObsWrapper
-from lfd.rollout import run_episode
+from lfd.rollout import policy_env, run_episode
 
 log = logging.getLogger(__name__)
 
@@ -72,7 +71,7 @@ def evaluate(
     ``progress(k)`` is called after each episode, for progress bars.
     """
     spec = envs.EnvSpec.resolve(env)
-    genv = CompactObsWrapper(envs.make_env(spec))
+    genv = policy_env(policy, envs.make_env(spec))  # what the policy reads, from MiniGrid's own
     mdp = genv.unwrapped.mdp
     rets = np.zeros(episodes)
     steps = np.zeros(episodes, dtype=np.int64)

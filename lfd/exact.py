@@ -7,9 +7,12 @@ episode of ``H`` actions can be computed exactly instead of sampled:
 
 * a **Markov policy table** ``pi`` (``[S]`` or ``[H, S]`` actions, ``[S, A]`` or ``[H, S, A]``
   probabilities) by one forward pass of the state distribution ``d_t`` (:func:`markov_stats`);
-* a **neural policy** (SB3, on the compact observation) by reading its action distribution at
-  every state, ``pi[s, a]``, from the network: greedy (its argmax, how the workbench runs it)
-  and stochastic (sampling from it);
+* a **neural policy** (SB3, on the compact observation or on a view such as MiniGrid's
+  egocentric one, :class:`envs.ObsConfig`) by reading its action distribution at every state,
+  ``pi[s, a]``, from the network run on the layout's observation table (the view is a function
+  of the state, :func:`envs.observation_table`): greedy (its argmax, how the workbench runs it)
+  and stochastic (sampling from it). On a union of layouts (:func:`envs.union_mdp`) the
+  statistics are the weighted mean over its layouts;
 * a **product policy** by its own closed loop over ``(t, s, q)``
   (:meth:`synthesis.policy.ProductPolicy.closed_loop`);
 * a **policy with a label memory** (a history feature or a task automaton beside the compact
@@ -99,13 +102,20 @@ def action_probs(policy, mdp: TabularMDP) -> np.ndarray | None:
     net = getattr(model, "policy", None)
     if net is None or not hasattr(net, "get_distribution"):
         return None
-    feats = mdp.features
-    if feats.shape[1] != model.observation_space.shape[0]:
-        raise ValueError(
-            f"the policy reads {model.observation_space.shape[0]} features and {mdp.name} has {feats.shape[1]}"
-        )
+    if hasattr(policy, "inputs"):  # what it reads in every state (the compact one, or a view)
+        feats = policy.inputs(mdp)
+    else:
+        feats = mdp.features
+        if feats.shape[1] != model.observation_space.shape[0]:
+            raise ValueError(
+                f"the policy reads {model.observation_space.shape[0]} features and {mdp.name} has {feats.shape[1]}"
+            )
+    out = []
     with torch.no_grad():
-        probs = net.get_distribution(torch.as_tensor(feats)).distribution.probs.numpy().astype(np.float64)
+        for i in range(0, len(feats), 65_536):
+            dist = net.get_distribution(torch.as_tensor(feats[i : i + 65_536])).distribution
+            out.append(dist.probs.numpy().astype(np.float64))
+    probs = np.concatenate(out)
     return probs / probs.sum(axis=1, keepdims=True)
 
 

@@ -23,6 +23,7 @@ cannot run on a given env.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 from collections.abc import Callable
@@ -61,11 +62,35 @@ class ObsKind(str, Enum):
     * ``state``: the state index ``info["state"]`` of one tabular model.
     * ``labels``: the state index and the label sequence of the run, on the model it was
       synthesised or planned for (product policies, replanned rewards).
+    * ``egocentric``: MiniGrid's ``V x V x 3`` egocentric view (:class:`envs.ObsType`), the same
+      shape on a layout of any size: such a policy runs on every layout.
+    * ``full``: the whole grid's symbolic view ``[W, H, 3]`` of a ``W x H`` grid.
+    * ``egocentric+compact``, ``full+compact``: a view with the one-hot ``x``, ``y``, ``dir``
+      beside it (so bound to a ``W x H`` grid, as ``full`` is).
+
+    The view kinds keep their :class:`envs.ObsConfig` in :attr:`ObsSpec.view`; the policy reads
+    the observation flat (``ObsConfig.flat``), computed from the state on any layout
+    (:func:`envs.observation_table`) or, in the MiniGrid env, from MiniGrid's own observation
+    (:class:`envs.ObsTypeWrapper`).
     """
 
     compact = "compact"
     state = "state"
     labels = "labels"
+    egocentric = "egocentric"
+    full = "full"
+    egocentric_compact = "egocentric+compact"
+    full_compact = "full+compact"
+
+    @property
+    def parts(self) -> tuple[str, ...]:
+        """The observation parts (``egocentric``, ``full``, ``compact``) of a view kind."""
+        return tuple(self.value.split("+"))
+
+    @property
+    def is_view(self) -> bool:
+        """Whether it is one of MiniGrid's grid views (alone or with the compact one)."""
+        return self.value not in ("compact", "state", "labels")
 
 
 class Transfer(str, Enum):
@@ -92,6 +117,8 @@ class ObsSpec:
         width, height: the grid the observation is of.
         n_states: ``S`` of the model (``state`` and ``labels`` kinds).
         states_sha256: hash of the model's ``states[S, 3]`` (``state`` and ``labels`` kinds).
+        view: the view kinds' :meth:`envs.ObsConfig.to_dict` (type, view size,
+            ``see_through_walls``, ``flat``); None for the others.
     """
 
     kind: ObsKind
@@ -99,20 +126,66 @@ class ObsSpec:
     height: int
     n_states: int | None = None
     states_sha256: str | None = None
+    view: dict | None = None
 
     @classmethod
-    def of(cls, kind: ObsKind | str, mdp: TabularMDP) -> ObsSpec:
+    def of(cls, kind, mdp: TabularMDP) -> ObsSpec:
+        """The spec of an :class:`ObsKind` (or its name) on ``mdp``, or of a view given as an
+        :class:`envs.ObsConfig` (it is kept flat, as a network reads it)."""
+        from envs import ObsConfig, ObsType
+
+        if isinstance(kind, ObsConfig):
+            if kind.type is ObsType.INDEX:
+                kind = ObsKind.state
+            elif kind.type is ObsType.COMPACT:
+                kind = ObsKind.compact
+            else:
+                cfg = dataclasses.replace(kind, flat=True, as_dict=False)
+                return cls(ObsKind(cfg.type.value), mdp.width, mdp.height, view=cfg.to_dict())
         kind = ObsKind(kind)
+        if kind.is_view:
+            return cls.of(ObsConfig(type=ObsType(kind.value), flat=True), mdp)
         if kind is ObsKind.compact:
             return cls(kind, mdp.width, mdp.height)
         return cls(kind, mdp.width, mdp.height, mdp.n_states, _states_sha(mdp))
 
     @property
+    def config(self):
+        """The :class:`envs.ObsConfig` of a view kind (None for the other kinds)."""
+        from envs import ObsConfig
+
+        return None if self.view is None else ObsConfig.from_dict(self.view)
+
+    @property
     def dim(self) -> int | None:
         return self.width + self.height + 4 if self.kind is ObsKind.compact else None
 
+    def describe(self) -> str:
+        """What the policy observes, in words."""
+        if self.kind is ObsKind.compact:
+            return f"the one-hot x, y, dir of a {self.width}x{self.height} grid ({self.dim} features)"
+        if self.kind.is_view:
+            v = self.config.view_size
+            words = {
+                "egocentric": f"MiniGrid's {v}x{v} egocentric view",
+                "full": f"the full {self.width}x{self.height} grid",
+                "compact": f"the one-hot x, y, dir of a {self.width}x{self.height} grid",
+            }
+            return " and ".join(words[p] for p in self.kind.parts)
+        return f"the {self.n_states} state indices of a {self.width}x{self.height} layout"
+
     def mismatch(self, mdp: TabularMDP) -> str | None:
         """Why a policy with this observation cannot run on ``mdp``, or None if it can."""
+        if self.kind.is_view:
+            if mdp.layout is None:
+                return f"it observes {self.describe()}, and {mdp.name} has no layout to compute it from"
+            sized = [p for p in self.kind.parts if p in ("full", "compact")]
+            if sized and (mdp.width, mdp.height) != (self.width, self.height):
+                return (
+                    f"it observes {self.describe()}, and {mdp.name} is {mdp.width}x{mdp.height} "
+                    "(only the egocentric view has one shape on every layout)"
+                )
+            return None
         if self.kind is ObsKind.compact:
             if (mdp.width, mdp.height) != (self.width, self.height):
                 return (
@@ -128,13 +201,27 @@ class ObsSpec:
         return None
 
     def to_dict(self) -> dict:
-        return {**asdict(self), "kind": self.kind.value}
+        d = {**asdict(self), "kind": self.kind.value}
+        if d["view"] is None:
+            del d["view"]  # the manifests of the other kinds are as they were
+        return d
 
     @classmethod
     def from_dict(cls, d: dict) -> ObsSpec:
-        return cls(
-            ObsKind(d["kind"]), int(d["width"]), int(d["height"]), d.get("n_states"), d.get("states_sha256")
+        spec = cls(
+            ObsKind(d["kind"]),
+            int(d["width"]),
+            int(d["height"]),
+            d.get("n_states"),
+            d.get("states_sha256"),
+            dict(d["view"]) if d.get("view") is not None else None,
         )
+        if spec.kind.is_view:
+            if spec.view is None:
+                raise ValueError(f"a {spec.kind.value} observation needs its view settings")
+            if spec.config.type.value != spec.kind.value:  # also validates (ObservationError is a ValueError)
+                raise ValueError(f"a {spec.kind.value} observation with a {spec.config.type.value} view")
+        return spec
 
 
 @dataclass(frozen=True)
@@ -168,11 +255,12 @@ class PolicyManifest:
         kind: str,
         file: str,
         env: EnvSpec,
-        observation: ObsKind | str,
+        observation,
         transfer: Transfer = Transfer.frozen,
         **extra: Any,
     ) -> PolicyManifest:
-        """The manifest of a policy trained on ``env`` that reads ``observation``."""
+        """The manifest of a policy trained on ``env`` that reads ``observation`` (an
+        :class:`ObsKind` or its name, or an :class:`envs.ObsConfig` for a view)."""
         return cls(method, kind, file, env.to_dict(), ObsSpec.of(observation, env.mdp()), transfer, extra)
 
     @property
@@ -258,12 +346,49 @@ class TabularPolicy:
 
 
 class SB3Policy:
-    """A stable-baselines3 model (or anything with ``predict``) acting on the compact observation."""
+    """A stable-baselines3 model (or anything with ``predict``) acting on the compact observation,
+    or, with ``obs`` (an :class:`envs.ObsConfig` of a view, such as the egocentric one; kept in
+    :attr:`obs_config`, None for the compact observation), on that view, flat: what the model
+    reads in state ``s`` of a layout is ``envs.observation_table(mdp, obs)[s]`` ``[D]`` float32,
+    and in the MiniGrid env :class:`envs.ObsTypeWrapper` builds it from MiniGrid's own
+    (:func:`lfd.rollout.policy_env`)."""
 
-    observation = ObsKind.compact
+    def __init__(self, model, name: str = "sb3", deterministic: bool = True, obs=None) -> None:
+        from envs import ObsConfig, ObsType
 
-    def __init__(self, model, name: str = "sb3", deterministic: bool = True) -> None:
         self.model, self.name, self.deterministic = model, name, deterministic
+        if obs is not None:
+            obs = ObsConfig.of(obs)
+            if obs.type is ObsType.INDEX:
+                raise PolicyError("a network reads features, not the state index")
+            obs = None if obs.type is ObsType.COMPACT else dataclasses.replace(obs, flat=True, as_dict=False)
+        self.obs_config = obs
+
+    @property
+    def observation(self) -> ObsKind:
+        return ObsKind.compact if self.obs_config is None else ObsKind(self.obs_config.type.value)
+
+    def inputs(self, mdp: TabularMDP) -> np.ndarray:
+        """``[S, D]`` float32: what the model reads in every state of ``mdp`` (a layout, or a
+        union of layouts, :func:`envs.union_mdp`, whose rows are its layouts' stacked).
+
+        Raises:
+            ValueError: ``mdp`` cannot give the observation, or gives another number of features
+                than the model reads.
+        """
+        from envs import ModelError, ObservationError, observation_table
+
+        try:
+            if self.obs_config is None and mdp.has_grid:
+                x = mdp.features
+            else:
+                x = observation_table(mdp, self.obs_config or "compact")
+        except (ObservationError, ModelError) as e:
+            raise ValueError(str(e)) from None
+        want = self.model.observation_space.shape[0]
+        if x.shape[1] != want:
+            raise ValueError(f"the policy reads {want} features and {mdp.name} has {x.shape[1]}")
+        return np.asarray(x, dtype=np.float32)
 
     def reset(self, seed: int | None = None) -> None:
         if seed is not None:
@@ -277,13 +402,12 @@ class SB3Policy:
         """The greedy action in every state, ``[S]``.
 
         Raises:
-            ValueError: ``mdp``'s compact observation has another size than the policy reads.
+            ValueError: ``mdp``'s observation has another size than the policy reads.
         """
-        want = self.model.observation_space.shape[0]
-        if mdp.features.shape[1] != want:
-            raise ValueError(f"the policy reads {want} features and {mdp.name} has {mdp.features.shape[1]}")
-        a, _ = self.model.predict(mdp.features, deterministic=True)
-        return np.asarray(a, dtype=np.int64)
+        x = self.inputs(mdp)
+        step = 65_536  # a union of many layouts has many states: in batches
+        out = [self.model.predict(x[i : i + step], deterministic=True)[0] for i in range(0, len(x), step)]
+        return np.concatenate(out).astype(np.int64) if out else np.zeros(0, dtype=np.int64)
 
     def exact_value(self, mdp: TabularMDP) -> float:
         """The exact expected return on ``mdp`` as it acts (greedy, or sampling its action
@@ -335,7 +459,7 @@ def _load_ppo(path: Path, m: PolicyManifest):
         model = PPO.load(path, device="cpu")
     except (OSError, ValueError, KeyError, AssertionError, RuntimeError) as e:
         raise PolicyError(f"{path}: cannot load the PPO model ({type(e).__name__}: {e})") from None
-    return SB3Policy(model, name=m.method)
+    return SB3Policy(model, name=m.method, obs=m.observation.config)
 
 
 def _load_actor_critic(path: Path, m: PolicyManifest):
@@ -345,7 +469,7 @@ def _load_actor_critic(path: Path, m: PolicyManifest):
         pol = ActorCriticPolicy.load(str(path), device="cpu")
     except (OSError, ValueError, KeyError, AssertionError, RuntimeError) as e:
         raise PolicyError(f"{path}: cannot load the policy ({type(e).__name__}: {e})") from None
-    return SB3Policy(ActorCriticModel(pol), name=m.method)
+    return SB3Policy(ActorCriticModel(pol), name=m.method, obs=m.observation.config)
 
 
 def _load_tabular(path: Path, m: PolicyManifest):

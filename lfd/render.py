@@ -55,12 +55,12 @@ def render_gif(policy, env: str | EnvSpec, out: str | Path, seed: int = 0, fps: 
     import imageio.v3 as iio
 
     import envs
-    from envs import CompactObsWrapper
+    from lfd.rollout import policy_env
 
     spec = EnvSpec.resolve(env)
     # MiniGrid draws 32 pixels a cell; a large layout is drawn smaller (frames are held in memory)
     tile = max(4, min(32, 640 // max(spec.layout.width, spec.layout.height)))
-    genv = CompactObsWrapper(envs.make_env(spec, render_mode="rgb_array", highlight=False, tile_size=tile))
+    genv = policy_env(policy, envs.make_env(spec, render_mode="rgb_array", highlight=False, tile_size=tile))
     name = getattr(policy, "name", "policy")
     frames: list[np.ndarray] = []
 

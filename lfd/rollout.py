@@ -34,7 +34,7 @@ def run_episode(
     on_step: Callable[[Episode, bool], None] | None = None,
     options: dict | None = None,
 ) -> Episode:
-    """Reset ``env`` (a compact-observation wrapped :class:`envs.SlipperyGridEnv`) and
+    """Reset ``env`` (a :class:`envs.SlipperyGridEnv` wrapped by :func:`policy_env`) and
     ``policy`` with ``seed``, then act until the episode terminates or is truncated.
 
     ``on_step(episode, done)`` is called after the reset and after every step (for pictures);
@@ -59,9 +59,20 @@ def run_episode(
     return ep
 
 
+def policy_env(policy, env):
+    """``env`` (an unwrapped :class:`envs.SlipperyGridEnv`) wrapped to show ``policy`` what it reads:
+    the compact observation, or, for a policy with an ``obs_config`` (a view such as the egocentric
+    one, :class:`lfd.policies.SB3Policy`), that view built from MiniGrid's own observation
+    (:class:`envs.ObsTypeWrapper`, MiniGrid's ``gen_obs``), not from the tables it was trained on."""
+    from envs import CompactObsWrapper, ObsTypeWrapper
+
+    cfg = getattr(policy, "obs_config", None)
+    return CompactObsWrapper(env) if cfg is None else ObsTypeWrapper(env, cfg)
+
+
 def model_traces(policy, mdp, n: int, seed: int = 0) -> list[tuple[str, ...]]:
     """``n`` label traces of ``policy`` run on the tabular model itself (no MiniGrid rendering):
-    the policy sees the compact observation and ``info["state"]``/``info["label"]`` as in the
+    the policy sees its observation (the compact one, or its view) and ``info["state"]``/``info["label"]`` as in the
     env, and is reset with ``seed + i`` for episode ``i``; the model's randomness comes from
     one generator seeded with ``seed``."""
     import numpy as np
@@ -75,7 +86,8 @@ def model_traces(policy, mdp, n: int, seed: int = 0) -> list[tuple[str, ...]]:
     sim = TabularSimulator(mdp, 1, seed=seed)
     nxt, cum, A = sim._next, sim._cum, mdp.n_actions
     names = [mdp.labels[i] for i in mdp.label_of]
-    feats, term = mdp.features, mdp.terminal
+    feats = policy.inputs(mdp) if getattr(policy, "obs_config", None) is not None else mdp.features
+    term = mdp.terminal
     rng = np.random.default_rng(seed)
     out = []
     for i in range(n):

@@ -375,6 +375,7 @@ def record_layout_demos(
     n: int = 10,
     seed: int = 0,
     progress: Callable[[int], None] | None = None,
+    starts: Starts | None = None,
 ) -> Demos:
     """``n`` demonstrations on each of several layouts (see the module docstring), layout by
     layout: episode ``i`` on layout ``j`` is seeded ``seed + j * n + i``.
@@ -387,6 +388,7 @@ def record_layout_demos(
             :func:`envs.expand_env_names`) or :class:`envs.EnvSpec`; a layout given twice is refused.
         n: demonstrations per layout.
         progress: called with the number of demonstrations recorded so far.
+        starts: where they start on each layout (:class:`Starts`; default: the layout's start).
 
     Raises:
         DemosError: no layouts, or one layout given twice.
@@ -413,6 +415,7 @@ def record_layout_demos(
             n=n,
             seed=seed + j * n,
             progress=None if progress is None else lambda k, done=done: progress(done + k),
+            starts=starts,
         )
         S += d.states
         A += d.actions
@@ -420,6 +423,8 @@ def record_layout_demos(
         L += d.labels
         of += [j] * n
     meta = {"n": n * len(specs), "n_per_layout": n, "seed": seed, "policy": name}
+    if starts is not None and starts.random_fraction > 0:
+        meta["starts"] = starts.to_dict()
     if len(specs) == 1:
         return Demos(specs[0], S, A, R, L, meta)
     return Demos(specs[0], S, A, R, L, meta, tuple(specs), of)

@@ -244,14 +244,19 @@ def validate_fields(cfg: Any) -> None:
 class Learner(ABC):
     """A method that learns a policy (see the module docstring).
 
-    Subclasses set ``Config`` (a frozen dataclass), ``summary`` (one line), and
-    ``uses_demos`` (False for the expert, which learns from the reward), and
+    Subclasses set ``Config`` (a frozen dataclass), ``summary`` (one line),
+    ``uses_demos`` (False for the expert, which learns from the reward) and ``multi_layout``
+    (True for a learner that learns from demonstrations on several layouts), and
     implement :meth:`fit` (and :meth:`learns_from_failures` to be given recorded failures).
     """
 
     Config: ClassVar[type]
     summary: ClassVar[str] = ""
     uses_demos: ClassVar[bool] = True
+    # whether it learns from demonstrations on several layouts (lfd.demos): BC and GAIL over the
+    # layouts' observations, synthesis from all their traces; a learner on one layout's model
+    # (MCE-IRL) refuses them
+    multi_layout: ClassVar[bool] = False
 
     def learns_from_failures(self, config: Any) -> bool:
         """Whether :meth:`fit` is given the episodes recorded as failures
@@ -311,9 +316,13 @@ class Learner(ABC):
         folder with another run is refused unless ``overwrite``, which first removes what
         that run wrote (listed in ``run.json``) and nothing else.
 
+        Demonstrations on several layouts (:mod:`lfd.demos`) go to learners with
+        ``multi_layout`` (BC, GAIL, synthesis); ``env`` must be one of their layouts: the one the
+        policy is evaluated on and that its manifest names.
+
         Raises:
             DemosError: before any training, for missing demonstrations or ones recorded
-                on another env.
+                on another env, or on several layouts for a learner of one layout's model.
             OutputError: for an ``out`` that may not be written (see above).
         """
         spec = EnvSpec.resolve(env)
@@ -321,7 +330,14 @@ class Learner(ABC):
         if self.uses_demos:
             if demos is None or len(demos) == 0:
                 raise DemosError(f"{self.name} learns from demonstrations; none were given")
-            if demos.env.sha256 != spec.sha256:
+            if demos.n_layouts > 1 and not self.multi_layout:
+                raise DemosError(
+                    f"{self.name} learns on one layout's model, and these demonstrations span "
+                    f"{demos.n_layouts} layouts; give it demonstrations of one layout"
+                )
+            if demos.n_layouts > 1:
+                demos = demos.with_env(spec)  # DemosError where spec is none of their layouts
+            elif demos.env.sha256 != spec.sha256:
                 raise DemosError(f"demonstrations recorded on {demos.env.name}, not {spec.name}")
             if demos.failure_episodes and not self.learns_from_failures(config):
                 n_failed = len(demos.failure_episodes)

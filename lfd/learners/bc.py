@@ -9,6 +9,11 @@ maximum likelihood on the demonstrations' (observation, action) pairs. With ``hi
 (``seen`` or ``last-k``, :class:`envs.HistoryConfig`) a history feature of the labels is
 appended to the observation (:mod:`lfd.learners.memory`), which a user can add without
 knowing the task.
+
+With ``obs`` (:mod:`lfd.learners._obs`) the policy reads another observation, such as MiniGrid's
+egocentric view, which has one shape on every layout: trained on demonstrations on many layouts
+(:func:`lfd.demos.record_layout_demos`), on the union of their models, it runs on any layout
+(its manifest says which observation it reads, and it is evaluated exactly on each layout's model).
 """
 
 from __future__ import annotations
@@ -23,6 +28,15 @@ import numpy as np
 from automata.atomic import write_csv_atomic
 from envs import EnvSpec
 from lfd.demos import Demos
+from lfd.learners._obs import (
+    check_obs_history,
+    demo_trajectories,
+    net_kwargs,
+    obs_config,
+    obs_setting,
+    training_model,
+    view_input_setting,
+)
 from lfd.learners._sb3 import set_torch_threads
 from lfd.learners.base import Fitted, Learner, setting, validate_fields
 from lfd.learners.memory import (
@@ -48,15 +62,19 @@ class BCConfig:
     l2_weight: float = setting(0.0, "weight of the L2 penalty", min=0)
     net_arch: tuple[int, ...] = setting((64, 64), "MLP hidden sizes", min=1)
     history: str = history_setting()
+    obs: str = obs_setting()
+    view_input: str = view_input_setting()
 
     def __post_init__(self) -> None:
         validate_fields(self)
+        check_obs_history(self.obs, self.history)
 
 
 def train_bc(
     demos: Demos, env: str | EnvSpec, cfg: BCConfig = BCConfig(), seed: int = 0, progress=None
 ) -> tuple[SB3Policy | MemorySB3Policy, list[dict]]:
-    """Train BC; returns the policy and the curve (exact return of the greedy policy per epoch)."""
+    """Train BC; returns the policy and the curve (exact return of the greedy policy per epoch, on
+    the training layouts: their mean on several, :func:`envs.union_mdp`)."""
     import torch
     from imitation.algorithms import bc
     from imitation.data import rollout
@@ -67,16 +85,21 @@ def train_bc(
 
     set_torch_threads(1)
     torch.manual_seed(seed)
-    mdp = EnvSpec.resolve(env).mdp()
+    spec = EnvSpec.resolve(env)
+    mdp = training_model(demos, spec)
     memory = history_memory(cfg.history, mdp)
-    venv = envs.SB3TabularVecEnv(mdp, num_envs=1, obs="compact", memory=memory)
-    trajs = demos.to_imitation(mdp) if memory is None else memory_trajectories(demos, mdp, memory)
+    view = obs_config(cfg.obs)
+    venv = envs.SB3TabularVecEnv(mdp, num_envs=1, obs=view or "compact", memory=memory)
+    trajs = (
+        demo_trajectories(demos, mdp, cfg.obs) if memory is None else memory_trajectories(demos, mdp, memory)
+    )
     transitions = rollout.flatten_trajectories(trajs)
     policy = ActorCriticPolicy(
         venv.observation_space,
         venv.action_space,
         lr_schedule=lambda _: cfg.lr,
         net_arch=list(cfg.net_arch),
+        **net_kwargs(cfg.obs, cfg.view_input, mdp),
     )
     trainer = bc.BC(
         observation_space=venv.observation_space,
@@ -93,7 +116,9 @@ def train_bc(
     )
     t0 = time.perf_counter()
     model = ActorCriticModel(trainer.policy)
-    pol = SB3Policy(model, name="bc") if memory is None else MemorySB3Policy(model, memory, name="bc")
+    pol = (
+        SB3Policy(model, name="bc", obs=view) if memory is None else MemorySB3Policy(model, memory, name="bc")
+    )
     curve = []
     for epoch in range(1, cfg.n_epochs + 1):
         with warnings.catch_warnings():
@@ -117,6 +142,7 @@ class BC(Learner):
 
     Config = BCConfig
     summary = "behavioural cloning (maximum likelihood of the demonstrated actions)"
+    multi_layout = True  # over the union of the demonstrations' layouts
 
     def budget(self, config: BCConfig) -> int:
         return config.n_epochs
@@ -129,7 +155,15 @@ class BC(Learner):
                 self.name, "sb3-actor-critic-memory", POLICY_FILE, env, pol.memory, history=config.history
             )
         else:
-            manifest = PolicyManifest.make(self.name, "sb3-actor-critic", POLICY_FILE, env, "compact")
+            view = obs_config(config.obs) or "compact"
+            manifest = PolicyManifest.make(
+                self.name, "sb3-actor-critic", POLICY_FILE, env, view, layouts=_layout_names(demos)
+            )
         save_policy(out, manifest, pol.model.save)
         write_csv_atomic(out / "curve.csv", curve)
         return Fitted(pol, curve=tuple(curve))
+
+
+def _layout_names(demos) -> list[str]:
+    """The names of the layouts a policy was trained on (for its manifest)."""
+    return [e.name for e in demos.envs] if demos is not None else []

@@ -22,6 +22,7 @@ _EXPORTS = {
     "train_expert": "lfd.learners.expert:train_expert",
     "Demos": "lfd.demos:Demos",
     "record_demos": "lfd.demos:record_demos",
+    "record_layout_demos": "lfd.demos:record_layout_demos",
     "save_demos": "lfd.demos:save_demos",
     "load_demos": "lfd.demos:load_demos",
     "evaluate": "lfd.evaluation:evaluate",

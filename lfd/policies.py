@@ -388,7 +388,7 @@ class SB3Policy:
         want = self.model.observation_space.shape[0]
         if x.shape[1] != want:
             raise ValueError(f"the policy reads {want} features and {mdp.name} has {x.shape[1]}")
-        return np.asarray(x, dtype=np.float32)
+        return np.array(x, dtype=np.float32)  # a copy: the tables are read-only, torch wants to own its input
 
     def reset(self, seed: int | None = None) -> None:
         if seed is not None:

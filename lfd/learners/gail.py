@@ -43,6 +43,11 @@ The policy that counts is the one at the end of the budget.
 With ``history`` (``seen`` or ``last-k``, :class:`envs.HistoryConfig`) a history feature of the
 labels is appended to the observation of the generator, the discriminator and the BC warm start
 (:mod:`lfd.learners.memory`); the vector env tracks it per copy.
+
+With ``obs`` (:mod:`lfd.learners._obs`) the generator, the discriminator and the BC warm start read
+another observation, such as MiniGrid's egocentric view; demonstrations on several layouts train
+on the union of their layouts (:func:`envs.union_mdp`), a vector env whose every reset draws a
+layout, and the curve's exact statistics are the mean over those layouts.
 """
 
 from __future__ import annotations
@@ -60,6 +65,15 @@ import numpy as np
 from automata.atomic import atomic_path, read_csv, write_csv_atomic, write_json_atomic
 from envs import EnvSpec
 from lfd.demos import Demos
+from lfd.learners._obs import (
+    check_obs_history,
+    demo_trajectories,
+    net_kwargs,
+    obs_config,
+    obs_setting,
+    training_model,
+    view_input_setting,
+)
 from lfd.learners._sb3 import make_ppo, set_torch_threads
 from lfd.learners.base import Fitted, Learner, Progress, setting, validate_fields
 from lfd.learners.memory import (
@@ -110,9 +124,12 @@ class GAILConfig:
         "linear", "the generator's learning rate: constant, or linear decay to 0"
     )
     history: str = history_setting()
+    obs: str = obs_setting()
+    view_input: str = view_input_setting()
 
     def __post_init__(self) -> None:
         validate_fields(self)
+        check_obs_history(self.obs, self.history)
         if self.lr_schedule not in get_args(LRSchedule):
             raise ValueError(f"lr_schedule must be one of {get_args(LRSchedule)}, got {self.lr_schedule!r}")
         if self.total_timesteps < self.gen_train_timesteps:
@@ -141,11 +158,18 @@ CURVE_FIELDS = [
 ]
 
 
-def exact_stats(model, mdp, memory=None) -> tuple[float, float, float]:
+def exact_stats(model, mdp, memory=None, obs=None) -> tuple[float, float, float]:
     """Exact expected return and goal probability of the greedy policy, and the
-    expected return of the stochastic policy (with a history ``memory``: of the policy on it)."""
+    expected return of the stochastic policy (with a history ``memory``: of the policy on it;
+    with ``obs``, a view's :class:`envs.ObsConfig`: of the policy over that view)."""
     import torch
 
+    if obs is not None:
+        from lfd.exact import exact
+
+        pol = SB3Policy(model, obs=obs)
+        greedy = exact(pol, mdp)
+        return greedy.expected_return, greedy.p_success, exact(pol, mdp, stochastic=True).expected_return
     if memory is not None:
         from lfd.exact import exact
 
@@ -192,19 +216,20 @@ def train_gail(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     spec = EnvSpec.resolve(env)
-    mdp = spec.mdp()
+    mdp = training_model(demos, spec)
     memory = history_memory(cfg.history, mdp)
+    view = obs_config(cfg.obs)
     venv = envs.SB3TabularVecEnv(
         mdp,
         num_envs=cfg.n_envs,
-        obs="compact",
+        obs=view or "compact",
         fixed_horizon=cfg.fixed_horizon,
         random_start=cfg.random_start,
         seed=seed,
         memory=memory,
     )
     if memory is None:
-        trajs = demos.to_imitation(mdp, fixed_horizon=cfg.fixed_horizon)
+        trajs = demo_trajectories(demos, mdp, cfg.obs, fixed_horizon=cfg.fixed_horizon)
     else:
         trajs = memory_trajectories(demos, mdp, memory, fixed_horizon=cfg.fixed_horizon)
     state_path = out / STATE_FILE
@@ -223,11 +248,12 @@ def train_gail(
     if resumed:
         gen = PPO.load(out / MODEL_FILE, env=venv, device="cpu")
     else:
-        gen = make_ppo(venv, seed, cfg)
+        gen = make_ppo(venv, seed, cfg, **net_kwargs(cfg.obs, cfg.view_input, mdp))
     if cfg.bc_init and not resumed:
         from lfd.learners.bc import BCConfig, train_bc
 
-        policy, _ = train_bc(demos, spec, BCConfig(net_arch=cfg.net_arch, history=cfg.history), seed=seed)
+        bc_cfg = BCConfig(net_arch=cfg.net_arch, history=cfg.history, obs=cfg.obs, view_input=cfg.view_input)
+        policy, _ = train_bc(demos, spec, bc_cfg, seed=seed)
         gen.policy.load_state_dict(policy.model.policy.state_dict())
     reward_net = BasicRewardNet(
         venv.observation_space,
@@ -263,7 +289,7 @@ def train_gail(
         stats: dict = {}
         for _ in range(cfg.n_disc_updates_per_round):
             stats = trainer.train_disc()
-        ret, succ, stoch = exact_stats(gen, mdp, memory)
+        ret, succ, stoch = exact_stats(gen, mdp, memory, view)
         row = {
             "round": r + 1,
             "timesteps": (r + 1) * cfg.gen_train_timesteps,
@@ -294,6 +320,7 @@ class GAILLearner(Learner):
 
     Config = GAILConfig
     summary = "generative adversarial imitation learning (fixed horizon, BC warm start)"
+    multi_layout = True  # on the union of the demonstrations' layouts
 
     def budget(self, config: GAILConfig) -> int:
         return config.total_timesteps // config.gen_train_timesteps * config.gen_train_timesteps
@@ -304,8 +331,12 @@ class GAILLearner(Learner):
         memory = history_memory(config.history, env.mdp())
         # The last checkpoint saved the model; the manifest makes the folder a policy.
         if memory is None:
-            manifest = PolicyManifest.make(self.name, "sb3-ppo", MODEL_FILE, env, "compact", name=name)
-            pol = SB3Policy(gen, name=name)
+            view = obs_config(config.obs)
+            layouts = [e.name for e in demos.envs]
+            manifest = PolicyManifest.make(
+                self.name, "sb3-ppo", MODEL_FILE, env, view or "compact", name=name, layouts=layouts
+            )
+            pol = SB3Policy(gen, name=name, obs=view)
         else:
             manifest = memory_manifest(
                 self.name, "sb3-ppo-memory", MODEL_FILE, env, memory, name=name, history=config.history

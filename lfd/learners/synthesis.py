@@ -10,6 +10,10 @@ same PDFA with that layout's model and synthesises again (the policy's manifest 
 ``transfer: replan``). The saved folder holds ``spec.json`` (the PDFA) and
 ``policy.json`` (the product policy, with its manifest inside).
 
+Demonstrations on several layouts (:func:`lfd.demos.record_layout_demos`) give one PDFA learned
+from the traces of all of them; the controller is synthesised on the training env (one of those
+layouts) and replanned on every other layout, as for demonstrations of one layout.
+
 With ``stutter > 0`` the PDFA is learned from the traces with repeated labels collapsed and then
 made to repeat its last label with that probability (:meth:`automata.PDFA.with_stutter`): a
 specification of the order of the labels, not of how long each lasts, which carries to layouts
@@ -189,6 +193,7 @@ class Synthesis(Learner):
 
     Config = SynthesisConfig
     summary = "a PDFA learned from the label traces, then synthesis on the product with the model"
+    multi_layout = True  # one PDFA from the traces of every layout; it replans on each
 
     def learns_from_failures(self, config: SynthesisConfig) -> bool:
         """Recorded failures are rejected traces for ``learn_from="both"``; otherwise they are set

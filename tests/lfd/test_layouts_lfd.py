@@ -146,7 +146,7 @@ def test_bc_over_views_is_deterministic_and_learns_the_training_layouts(demos3, 
     np.testing.assert_array_equal(a.table(union), b.table(union))
     with pytest.raises(ValueError, match="obs must be one of"):
         BCConfig(obs="pixels")
-    with pytest.raises(ValueError, match="compact observation only|appended to the compact"):
+    with pytest.raises(ValueError, match="appended to the compact"):
         BCConfig(obs="egocentric", history="seen")
 
 

@@ -373,15 +373,12 @@ def markdown(result: dict) -> str:
 def plot_transfer(result: dict, evals: tuple[str, ...] = ("held-out", "DistShift3"), path=None):
     """P(success) (mean and 95% CI over seeds) against the number of training layouts, one line per
     (method, obs), one panel per evaluation set; returns the matplotlib figure (saved at ``path``)."""
-    import matplotlib
-
-    if path is not None:
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     table = [r for r in result["table"] if r.get("runs")]
     evals = tuple(e for e in evals if any(r["eval"] == e for r in table))
-    fig, axes = plt.subplots(1, max(len(evals), 1), figsize=(5 * max(len(evals), 1), 3.6), squeeze=False)
+    fig = Figure(figsize=(4.6 * max(len(evals), 1), 3.6))
+    axes = fig.subplots(1, max(len(evals), 1), squeeze=False)
     for ax, ev in zip(axes[0], evals):
         for m, o in dict.fromkeys((r["method"], r["obs"]) for r in table):
             rs = sorted(

@@ -46,6 +46,7 @@ METHODS = ("bc", "gail")
 OBS = ("compact", "egocentric", "full", "egocentric+compact", "full+compact")
 DISTSHIFT = ("SlipperyDistShift1-v0", "SlipperyDistShift2-v0", "SlipperyDistShift3-v0")
 EVAL_FILE = "eval.json"
+EVAL_VERSION = 2  # what evaluate_policy computes; stored rows of another version are evaluated again
 TARGET = 0.9
 
 
@@ -71,7 +72,10 @@ class TransferObsConfig:
         random_starts: the fraction of them that start in a random state (:class:`lfd.demos.Starts`).
         heldout: how many layouts of the held-out split to evaluate on.
         eval_envs: further evaluation envs (DistShift1-3).
-        bc_epochs: BC's passes over the demonstrations.
+        bc_epochs: BC's passes over the demonstrations, at least; more where that makes fewer than
+            ``bc_min_updates`` gradient steps (so that 1 layout's few demonstrations are fitted as
+            well as 100 layouts' many).
+        bc_min_updates: the fewest gradient steps of BC (minibatches of BC's ``batch_size``).
         gail_timesteps: GAIL's environment-step budget.
         net_arch: the policy's MLP hidden sizes (BC's, and GAIL's generator's).
         settings: further config settings per method (``{"gail": {"n_envs": 4}}``).
@@ -89,6 +93,7 @@ class TransferObsConfig:
     heldout: int = 50
     eval_envs: tuple[str, ...] = DISTSHIFT
     bc_epochs: int = 30
+    bc_min_updates: int = 2000
     gail_timesteps: int = 50_000
     net_arch: tuple[int, ...] = (256, 256)
     settings: dict[str, dict] = field(default_factory=dict)
@@ -135,7 +140,8 @@ PRESETS: dict[str, dict[str, Any]] = {
         "demos_per_layout": 5,
         "heldout": 3,
         "eval_envs": ("SlipperyDistShift3-v0",),
-        "bc_epochs": 100,
+        "bc_epochs": 10,
+        "bc_min_updates": 200,
         "net_arch": (64, 64),
     },
     "study": {},
@@ -149,20 +155,34 @@ def study_config(preset: str = "study", **overrides: Any) -> TransferObsConfig:
     return TransferObsConfig(**{**PRESETS[preset], **overrides})
 
 
-def _settings(cfg: TransferObsConfig, method: str, obs: str) -> dict:
-    base = {"bc": {"n_epochs": cfg.bc_epochs}, "gail": {"total_timesteps": cfg.gail_timesteps}}[method]
+def bc_epochs(cfg: TransferObsConfig, n_transitions: int, batch_size: int = 64) -> int:
+    """BC's epochs on ``n_transitions``: ``bc_epochs``, or more to make ``bc_min_updates`` steps."""
+    per_epoch = max(1, -(-n_transitions // max(1, min(batch_size, n_transitions))))
+    return max(cfg.bc_epochs, -(-cfg.bc_min_updates // per_epoch))
+
+
+def _settings(cfg: TransferObsConfig, method: str, obs: str, demos) -> dict:
+    if method == "bc":
+        batch = int(cfg.settings.get("bc", {}).get("batch_size", 64))
+        base = {"n_epochs": bc_epochs(cfg, sum(len(a) for a in demos.actions), batch)}
+    else:
+        base = {"total_timesteps": cfg.gail_timesteps}
     return {**base, "net_arch": tuple(cfg.net_arch), **cfg.settings.get(method, {}), "obs": obs}
 
 
 def _stats(policy, mdp) -> dict[str, float]:
+    """Exact statistics of the greedy policy, and P(success) of the policy sampling its actions
+    (``p_success_sampled``; NaN for a policy without an action distribution)."""
     from lfd.exact import exact
 
     x = exact(policy, mdp)
+    st = exact(policy, mdp, stochastic=True)
     return {
         "p_success": x.p_success,
         "p_lava": x.p_lava,
         "return": x.expected_return,
         "optimal": mdp.optimal_value,
+        "p_success_sampled": float("nan") if st is None else st.p_success,
     }
 
 
@@ -223,10 +243,17 @@ def run_transfer_study(
     extra = [envs.EnvSpec.resolve(e) for e in cfg.eval_envs]
     rows: list[dict] = []
     for s in cfg.seeds:
-        demos = None
+        demos = record_layout_demos(
+            lambda sp: oracle_policy(sp.mdp()),
+            [f"generated:{cfg.family}:0-{kmax - 1}"],
+            n=cfg.demos_per_layout,
+            seed=1_000_000 * s,
+            starts=Starts(cfg.random_starts),
+        )
         for k in sorted(cfg.n_layouts):
+            dk = demos.on_layouts(k)
             for method, obs in cfg.runs():
-                settings = _settings(cfg, method, obs)
+                settings = _settings(cfg, method, obs, dk)
                 run = out / method / obs.replace("+", "-") / f"k{k}" / f"s{s}"
                 stamp = {  # as JSON keeps it (tuples as lists), to compare with the stored one
                     "method": method,
@@ -240,25 +267,17 @@ def run_transfer_study(
                     "eval_envs": [e.name for e in extra],
                 }
                 stamp = json.loads(json.dumps(stamp))
-                cached = _cached(run, stamp)
+                cached, train_s = _cached(run, stamp)
                 if cached is None:
-                    if demos is None:
-                        demos = record_layout_demos(
-                            lambda sp: oracle_policy(sp.mdp()),
-                            [f"generated:{cfg.family}:0-{kmax - 1}"],
-                            n=cfg.demos_per_layout,
-                            seed=1_000_000 * s,
-                            starts=Starts(cfg.random_starts),
-                        )
-                    dk = demos.on_layouts(k)
-                    if progress is not None:
-                        progress(f"{method} over {obs} on {k} layouts, seed {s}")
-                    t1 = time.perf_counter()
-                    lfd.train(method, dk, seed=s, out=run, eval_episodes=0, **settings)
-                    train_s = time.perf_counter() - t1
+                    if train_s is None:
+                        if progress is not None:
+                            progress(f"{method} over {obs} on {k} layouts, seed {s}")
+                        t1 = time.perf_counter()
+                        lfd.train(method, dk, seed=s, out=run, eval_episodes=0, **settings)
+                        train_s = time.perf_counter() - t1
                     got = evaluate_policy(load(run), list(dk.envs), heldout, extra)
                     cached = [{**r, "train_s": train_s} for r in got]
-                    write_json_atomic(run / EVAL_FILE, {"stamp": stamp, "rows": cached})
+                    write_json_atomic(run / EVAL_FILE, {"stamp": stamp, "eval": EVAL_VERSION, "rows": cached})
                 for r in cached:
                     rows.append({"method": method, "obs": obs, "n_layouts": k, "seed": s, **r})
     table = aggregate(rows)
@@ -271,18 +290,25 @@ def run_transfer_study(
     }
 
 
-def _cached(run: Path, stamp: dict) -> list[dict] | None:
+def _cached(run: Path, stamp: dict) -> tuple[list[dict] | None, float | None]:
+    """``(rows, train_s)`` of a run trained with ``stamp``: its rows where they are of this
+    evaluation (:data:`EVAL_VERSION`), else None and its training time (its policy is evaluated
+    again, not trained again); ``(None, None)`` for a run to train."""
     path = run / EVAL_FILE
     if not path.is_file():
-        return None
+        return None, None
     try:
         got = json.loads(path.read_text())
     except ValueError:
-        return None
-    return got["rows"] if isinstance(got, dict) and got.get("stamp") == stamp else None
+        return None, None
+    if not isinstance(got, dict) or got.get("stamp") != stamp or not got.get("rows"):
+        return None, None
+    if got.get("eval") != EVAL_VERSION:
+        return None, float(got["rows"][0].get("train_s", float("nan")))
+    return got["rows"], None
 
 
-STAT_COLS = ("p_success", "p_lava", "return", "solved")
+STAT_COLS = ("p_success", "p_lava", "return", "solved", "p_success_sampled")
 
 
 def aggregate(rows: list[dict]) -> list[dict]:
@@ -348,18 +374,22 @@ def markdown(result: dict) -> str:
     index = {(r["method"], r["obs"], r["n_layouts"], r["eval"]): r for r in table}
     keys = list(dict.fromkeys((r["method"], r["obs"], r["n_layouts"]) for r in table))
     head = ["method", "obs", "layouts", "P(success) train", "P(success) held-out", "P(lava) held-out"]
-    head += ["held-out solved", "return / optimum held-out", *[f"P(success) {e}" for e in extra]]
+    head += ["held-out solved", "return / optimum held-out", "P(success) held-out, sampling"]
+    head += [f"P(success) {e}" for e in extra]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for m, o, k in keys:
         h = index.get((m, o, k, "held-out"))
         ratio = f"{h['return_ratio']:.2f}" if h and h.get("runs") else ""
         cells = [m, o, str(k), _cell(index.get((m, o, k, "train"))), _cell(h), _cell(h, "p_lava")]
-        cells += [_cell(h, "solved") if h else "", ratio]
+        cells += [_cell(h, "solved") if h else "", ratio, _cell(h, "p_success_sampled")]
         cells += [_cell(index.get((m, o, k, e))) for e in extra]
         lines.append("| " + " | ".join(cells) + " |")
     seeds = sorted({r["seed"] for r in result["rows"]})
     lines.append("")
-    lines.append(f"Exact evaluation of the greedy policies; mean ± 95% CI half-width over seeds {seeds}.")
+    lines.append(
+        "Exact evaluation of the greedy policies (sampling: the same policies sampling their actions); "
+        f"mean ± 95% CI half-width over seeds {seeds}."
+    )
     for method, t in result["target"].items():
         shown = ", ".join(f"{e} {v:.2f}" for e, v in t.items() if e not in ("n_layouts", "met"))
         verdict = "met" if t["met"] else "not met"

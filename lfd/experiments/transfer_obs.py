@@ -42,7 +42,9 @@ from automata.atomic import write_json_atomic
 
 log = logging.getLogger(__name__)
 
-METHODS = ("bc", "gail")
+METHODS = ("bc", "gail", "synthesis-reach")
+#: The methods over observations; the others (synthesis) read the labels and replan on each layout.
+NEURAL = ("bc", "gail")
 OBS = ("compact", "egocentric", "full", "egocentric+compact", "full+compact")
 DISTSHIFT = ("SlipperyDistShift1-v0", "SlipperyDistShift2-v0", "SlipperyDistShift3-v0")
 EVAL_FILE = "eval.json"
@@ -62,7 +64,9 @@ class TransferObsConfig:
         family: the generated family (``generated:FAMILY:I``; 9x7, lava density 0.2).
         n_layouts: the numbers of training layouts ``k`` (nested: the first ``k`` of the family).
         obs: the observations every method is trained over.
-        methods: ``bc`` and/or ``gail``.
+        methods: ``bc``, ``gail`` (over each observation) and ``synthesis-reach`` (a PDFA from the
+            same demonstrations' traces, replanned on each evaluation layout's model: a reference
+            that is given each layout's model, where the imitation learners are not).
         gail_obs: the observations GAIL is trained over (a subset of ``obs``; GAIL takes minutes
             a run); None: all of ``obs``.
         seed: the first seed; the study runs ``n_seeds`` seeds ``seed, seed + 1, ...``, each with its
@@ -123,7 +127,8 @@ class TransferObsConfig:
     def runs(self) -> list[tuple[str, str]]:
         """The (method, observation) pairs the study trains."""
         gail = self.obs if self.gail_obs is None else self.gail_obs
-        return [(m, o) for m in self.methods for o in (gail if m == "gail" else self.obs)]
+        obs = {"bc": self.obs, "gail": gail}
+        return [(m, o) for m in self.methods for o in obs.get(m, ("labels",))]
 
     def to_dict(self) -> dict:
         return json.loads(json.dumps(asdict(self)))
@@ -135,7 +140,7 @@ PRESETS: dict[str, dict[str, Any]] = {
     "tiny": {
         "n_layouts": (1, 3),
         "obs": ("egocentric", "compact"),
-        "methods": ("bc",),
+        "methods": ("bc", "synthesis-reach"),
         "n_seeds": 2,
         "demos_per_layout": 5,
         "heldout": 3,
@@ -162,6 +167,8 @@ def bc_epochs(cfg: TransferObsConfig, n_transitions: int, batch_size: int = 64) 
 
 
 def _settings(cfg: TransferObsConfig, method: str, obs: str, demos) -> dict:
+    if method not in NEURAL:
+        return dict(cfg.settings.get(method, {}))
     if method == "bc":
         batch = int(cfg.settings.get("bc", {}).get("batch_size", 64))
         base = {"n_epochs": bc_epochs(cfg, sum(len(a) for a in demos.actions), batch)}
@@ -172,18 +179,20 @@ def _settings(cfg: TransferObsConfig, method: str, obs: str, demos) -> dict:
 
 def _stats(policy, mdp) -> dict[str, float]:
     """Exact statistics of the greedy policy, and P(success) of the policy sampling its actions
-    (``p_success_sampled``; NaN for a policy without an action distribution)."""
+    (``p_success_sampled``; absent for a policy without an action distribution)."""
     from lfd.exact import exact
 
     x = exact(policy, mdp)
     st = exact(policy, mdp, stochastic=True)
-    return {
+    out = {
         "p_success": x.p_success,
         "p_lava": x.p_lava,
         "return": x.expected_return,
         "optimal": mdp.optimal_value,
-        "p_success_sampled": float("nan") if st is None else st.p_success,
     }
+    if st is not None:
+        out["p_success_sampled"] = st.p_success
+    return out
 
 
 def evaluate_policy(loaded, train_envs, heldout_envs, eval_envs) -> list[dict]:
@@ -210,7 +219,7 @@ def evaluate_policy(loaded, train_envs, heldout_envs, eval_envs) -> list[dict]:
         if any(g is None for g in got):
             rows.append({"eval": name, "runs": False, "layouts": len(group)})
             continue
-        row = {k: float(np.mean([g[k] for g in got])) for k in got[0]}
+        row = {k: float(np.mean([g[k] for g in got])) for k in got[0] if all(k in g for g in got)}
         row["solved"] = float(np.mean([g["p_success"] >= TARGET for g in got]))
         rows.append({"eval": name, "runs": True, "layouts": len(group), **row})
     for env in eval_envs:
@@ -328,7 +337,7 @@ def aggregate(rows: list[dict]) -> list[dict]:
             continue
         row["runs"] = True
         for col in STAT_COLS:
-            if col in rs[0]:
+            if all(col in r for r in rs):
                 row[col], row[f"{col}_ci"] = ci95([r[col] for r in rs])
         row["return_ratio"] = float(np.mean([r["return"] for r in rs]) / np.mean([r["optimal"] for r in rs]))
         out.append(row)
@@ -360,6 +369,8 @@ def _cell(r: dict | None, col: str = "p_success") -> str:
         return ""
     if not r.get("runs"):
         return "cannot run"
+    if col not in r:
+        return "n/a"
     return f"{r[col]:.2f} ± {r[f'{col}_ci']:.2f}"
 
 

@@ -39,10 +39,13 @@ def test_the_tiny_study_is_deterministic_and_reuses_its_runs(tmp_path):
     b = run_transfer_study(cfg, tmp_path / "b")
     assert _numbers(a["rows"]) == _numbers(b["rows"])
     # every (obs, n_layouts) has the train, held-out and DistShift3 rows
-    keys = {(r["obs"], r["n_layouts"], r["eval"]) for r in a["rows"]}
-    assert keys == {
-        (o, k, e) for o in cfg.obs for k in cfg.n_layouts for e in ("train", "held-out", "DistShift3")
-    }
+    keys = {(r["method"], r["obs"], r["n_layouts"], r["eval"]) for r in a["rows"]}
+    runs = [("bc", o) for o in cfg.obs] + [("synthesis-reach", "labels")]
+    evals = ("train", "held-out", "DistShift3")
+    assert keys == {(m, o, k, e) for m, o in runs for k in cfg.n_layouts for e in evals}
+    # synthesis replans on each layout's model: it reaches the goal there; it has no sampling
+    syn = [r for r in a["rows"] if r["method"] == "synthesis-reach" and r["eval"] == "held-out"]
+    assert syn and all(r["p_success"] > 0.9 and "p_success_sampled" not in r for r in syn)
     held = [r for r in a["rows"] if r["eval"] == "held-out"]
     assert all(r["layouts"] == cfg.heldout and 0 <= r["p_success"] + r["p_lava"] <= 1 + 1e-9 for r in held)
     stamps = sorted((tmp_path / "a").rglob("eval.json"))

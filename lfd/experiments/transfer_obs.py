@@ -374,6 +374,14 @@ def _cell(r: dict | None, col: str = "p_success") -> str:
     return f"{r[col]:.2f} ± {r[f'{col}_ci']:.2f}"
 
 
+def _with_sampling(r: dict | None) -> str:
+    """The greedy policy's P(success) cell, with the sampling policy's mean in brackets."""
+    cell = _cell(r)
+    if r is not None and r.get("runs") and "p_success_sampled" in r:
+        cell += f" ({r['p_success_sampled']:.2f})"
+    return cell
+
+
 def markdown(result: dict) -> str:
     """The study as a markdown table: one row per (method, obs, n_layouts); P(success) (mean ±
     95% CI over seeds) on the training layouts, the held-out ones and each further env, and on the
@@ -386,14 +394,14 @@ def markdown(result: dict) -> str:
     keys = list(dict.fromkeys((r["method"], r["obs"], r["n_layouts"]) for r in table))
     head = ["method", "obs", "layouts", "P(success) train", "P(success) held-out", "P(lava) held-out"]
     head += ["held-out solved", "return / optimum held-out", "P(success) held-out, sampling"]
-    head += [f"P(success) {e}" for e in extra]
+    head += [f"P(success) {e} (sampling)" for e in extra]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for m, o, k in keys:
         h = index.get((m, o, k, "held-out"))
         ratio = f"{h['return_ratio']:.2f}" if h and h.get("runs") else ""
         cells = [m, o, str(k), _cell(index.get((m, o, k, "train"))), _cell(h), _cell(h, "p_lava")]
         cells += [_cell(h, "solved") if h else "", ratio, _cell(h, "p_success_sampled")]
-        cells += [_cell(index.get((m, o, k, e))) for e in extra]
+        cells += [_with_sampling(index.get((m, o, k, e))) for e in extra]
         lines.append("| " + " | ".join(cells) + " |")
     seeds = sorted({r["seed"] for r in result["rows"]})
     lines.append("")

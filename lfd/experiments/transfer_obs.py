@@ -239,7 +239,7 @@ def run_transfer_study(
         ``target`` the issue's check (:func:`target`).
     """
     import envs
-    import lfd
+    from lfd import learners
     from lfd.demos import Starts, record_layout_demos
     from lfd.learners._sb3 import set_torch_threads
     from lfd.policies import load, oracle_policy
@@ -282,7 +282,16 @@ def run_transfer_study(
                         if progress is not None:
                             progress(f"{method} over {obs} on {k} layouts, seed {s}")
                         t1 = time.perf_counter()
-                        lfd.train(method, dk, seed=s, out=run, eval_episodes=0, **settings)
+                        entry = learners.get(method)  # the run folder is the study's: a stale run is replaced
+                        entry.learner().train(
+                            dk,
+                            dk.env,
+                            entry.config(**settings),
+                            seed=s,
+                            out=run,
+                            eval_episodes=0,
+                            overwrite=True,
+                        )
                         train_s = time.perf_counter() - t1
                     got = evaluate_policy(load(run), list(dk.envs), heldout, extra)
                     cached = [{**r, "train_s": train_s} for r in got]

@@ -42,6 +42,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--demos-per-layout", type=int, default=None)
     p.add_argument("--bc-epochs", type=int, default=None)
     p.add_argument("--gail-timesteps", type=int, default=None)
+    p.add_argument(
+        "--view-input",
+        default=None,
+        help="how a view enters BC's and GAIL's network: one-hot (default) or codes",
+    )
     p.add_argument("--out", type=Path, default=Path("runs/transfer_obs"))
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     a = p.parse_args(argv)
@@ -66,6 +71,8 @@ def main(argv: list[str] | None = None) -> int:
         "bc_epochs": a.bc_epochs,
         "gail_timesteps": a.gail_timesteps,
     }
+    if a.view_input is not None:
+        given["settings"] = {m: {"view_input": a.view_input} for m in ("bc", "gail")}
     try:
         cfg = study_config(a.preset, **{k: v for k, v in given.items() if v is not None})
         logging.basicConfig(level=logging.WARNING)

@@ -86,7 +86,19 @@ def test_aggregate_gives_the_t_interval_over_seeds_and_target_reads_it():
 
 def test_the_command_is_seeded_and_refuses_bad_settings(tmp_path, capsys):
     bench = _bench()
-    args = ["--preset", "tiny", "--seeds", "1", "--obs", "egocentric", "--n-layouts", "2", "--json"]
+    args = [
+        "--preset",
+        "tiny",
+        "--seeds",
+        "1",
+        "--obs",
+        "egocentric",
+        "--n-layouts",
+        "2",
+        "--methods",
+        "bc",
+        "--json",
+    ]
     assert bench.main([*args, "--seed", "4", "--out", str(tmp_path / "a")]) == 0
     first = json.loads(capsys.readouterr().out)
     assert bench.main([*args, "--seed", "4", "--out", str(tmp_path / "b")]) == 0

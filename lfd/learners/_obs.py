@@ -76,11 +76,22 @@ def check_obs_history(obs: str, history: str) -> None:
         raise ValueError(f"history={history} is appended to the compact observation; with obs={obs} use none")
 
 
-def training_model(demos, env) -> TabularMDP:
+def training_model(demos, env, history: str = "none") -> TabularMDP:
     """The model a learner trains on: ``env``'s for demonstrations of one layout, else the union of
-    the demonstrations' layouts (:func:`envs.union_mdp`, uniform over the layouts)."""
+    the demonstrations' layouts (:func:`envs.union_mdp`, uniform over the layouts).
+
+    Raises:
+        DemosError: a history feature (``history`` other than ``none``) with several layouts.
+    """
     if demos is None or demos.n_layouts == 1:
         return env.mdp()
+    if history != "none":
+        from lfd.demos import DemosError
+
+        raise DemosError(
+            f"a history feature ({history}) is learned on one layout; these demonstrations span "
+            f"{demos.n_layouts} layouts"
+        )
     return union_mdp(
         [e.mdp() for e in demos.envs], name=f"{demos.n_layouts} layouts ({demos.envs[0].name}, ...)"
     )

@@ -86,7 +86,7 @@ def train_bc(
     set_torch_threads(1)
     torch.manual_seed(seed)
     spec = EnvSpec.resolve(env)
-    mdp = training_model(demos, spec)
+    mdp = training_model(demos, spec, cfg.history)
     memory = history_memory(cfg.history, mdp)
     view = obs_config(cfg.obs)
     venv = envs.SB3TabularVecEnv(mdp, num_envs=1, obs=view or "compact", memory=memory)

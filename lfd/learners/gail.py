@@ -164,7 +164,7 @@ def exact_stats(model, mdp, memory=None, obs=None) -> tuple[float, float, float]
     with ``obs``, a view's :class:`envs.ObsConfig`: of the policy over that view)."""
     import torch
 
-    if obs is not None:
+    if obs is not None or not mdp.has_grid:  # a view, or a union of layouts (lfd.learners._obs)
         from lfd.exact import exact
 
         pol = SB3Policy(model, obs=obs)
@@ -216,7 +216,7 @@ def train_gail(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     spec = EnvSpec.resolve(env)
-    mdp = training_model(demos, spec)
+    mdp = training_model(demos, spec, cfg.history)
     memory = history_memory(cfg.history, mdp)
     view = obs_config(cfg.obs)
     venv = envs.SB3TabularVecEnv(

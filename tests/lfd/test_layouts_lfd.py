@@ -181,14 +181,15 @@ def test_exact_evaluation_of_an_egocentric_policy_equals_monte_carlo_in_minigrid
     assert 0 < exact(stoch, mdp, stochastic=True).p_success < 1  # a sampled policy: not a trivial check
 
 
-def test_gail_over_the_egocentric_view_on_several_layouts(demos3, tmp_path):
+@pytest.mark.parametrize("obs", ["egocentric", "compact"])
+def test_gail_over_several_layouts(demos3, tmp_path, obs):
     res = lfd.train(
         "gail",
         demos3,
         out=tmp_path / "gail",
         seed=0,
         eval_episodes=0,
-        obs="egocentric",
+        obs=obs,
         total_timesteps=256,
         n_envs=2,
         n_steps=128,
@@ -197,7 +198,7 @@ def test_gail_over_the_egocentric_view_on_several_layouts(demos3, tmp_path):
     )
     assert len(res.curve) == 1 and res.env_interactions == 256
     loaded = load(tmp_path / "gail")
-    assert loaded.manifest.observation.kind is ObsKind.egocentric
+    assert loaded.manifest.observation.kind is ObsKind(obs)
     mdp3 = envs.make_mdp("SlipperyDistShift3-v0")
     np.testing.assert_array_equal(loaded.policy.table(mdp3), res.policy.table(mdp3))
     union = envs.union_mdp([e.mdp() for e in demos3.envs])
@@ -222,3 +223,5 @@ def test_a_learner_of_one_model_refuses_demonstrations_of_several_layouts(demos3
         lfd.train("mce-irl", demos3, out=tmp_path / "mce", eval_episodes=0)
     with pytest.raises(DemosError, match="not SlipperyDistShift1-v0"):
         lfd.train("bc", demos3, env="SlipperyDistShift1-v0", out=tmp_path / "bc", eval_episodes=0)
+    with pytest.raises(DemosError, match="history feature"):
+        lfd.train("bc", demos3, out=tmp_path / "bc-seen", eval_episodes=0, history="seen")

@@ -26,6 +26,7 @@ def main(argv: list[str] | None = None) -> dict:
     from lfd.experiments.observation_study import (
         PRESETS,
         ObservationStudyError,
+        ceiling_table,
         markdown_table,
         preset,
         run_grid,
@@ -77,9 +78,10 @@ def main(argv: list[str] | None = None) -> dict:
         sys.exit(2)
     summary = summarise(cfg, results)
     table = markdown_table(cfg, summary)
+    ceiling = ceiling_table(cfg)
     write_json_atomic(out / "summary.json", {"config": cfg.to_dict(), "rows": summary})
-    write_text_atomic(out / "summary.md", table + "\n")
-    print(json.dumps(summary, indent=2) if args.json else table)
+    write_text_atomic(out / "summary.md", table + "\n\n" + ceiling + "\n")
+    print(json.dumps(summary, indent=2) if args.json else f"{table}\n\n{ceiling}")
     print(f"wall time of this call: {time.perf_counter() - t0:.0f} s; results in {out}", file=sys.stderr)
     return {"config": cfg.to_dict(), "rows": summary}
 

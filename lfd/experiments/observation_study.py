@@ -237,6 +237,51 @@ class ExactCurve:
         return p
 
 
+def observation_ceiling(mdp, table: np.ndarray) -> dict:
+    """How far a memoryless policy over the observations ``table`` can get on ``mdp``.
+
+    States whose observations are equal must take the same action. Among the non-terminal states,
+    ``distinct`` observations label ``states`` states; ``conflicted`` states share their observation
+    with a state whose optimal actions (the argmax set of ``Q[0, s, :]``, within 1e-9) have none in
+    common with theirs. ``lower_bound`` is the exact value, as a fraction of the optimum, of one
+    policy over the observations: per observation, the action maximising ``sum_s rho(s) Q[0, s, a]``
+    over its states, ``rho`` the expected visits of the stationary policy ``pi[0]`` from the initial
+    distribution; so the best such policy gets at least this much (and at most the optimum). With
+    no conflicted states, ``pi[0]`` itself is a policy over the observations."""
+    from lfd.exact import markov_stats
+
+    S, A = mdp.n_states, mdp.n_actions
+    V, pi = mdp.optimal
+    q = mdp.q_values(0, V[1])
+    best = q >= q.max(axis=1, keepdims=True) - 1e-9
+    rows = np.asarray(table).reshape(S, -1)
+    nt = np.flatnonzero(~mdp.terminal)
+    _, group = np.unique(rows, axis=0, return_inverse=True)
+    group = group.reshape(-1)
+    G = int(group.max()) + 1
+    # an action is optimal for a whole group iff it is optimal for each of its non-terminal states
+    common = np.ones((G, A), dtype=bool)
+    np.logical_and.at(common, group[nt], best[nt])
+    conflicted = int((~common[group[nt]].any(axis=1)).sum())
+    P = mdp.T[np.arange(S) * A + np.asarray(pi[0], dtype=np.int64)]  # [S, S] under pi[0]
+    d, rho = np.asarray(mdp.init, dtype=float), np.zeros(S)
+    for _ in range(mdp.horizon):
+        d = d * ~mdp.terminal
+        rho += d
+        d = d @ P
+    score = np.zeros((G, A))
+    np.add.at(score, group, rho[:, None] * q)
+    choice = score.argmax(axis=1)[group]
+    value = markov_stats(mdp, choice.astype(np.int64)).expected_return
+    opt = float(mdp.optimal_value)
+    return {
+        "states": len(nt),
+        "distinct": len(np.unique(group[nt])),
+        "conflicted": conflicted,
+        "lower_bound": float(value / opt) if opt > 0 else None,
+    }
+
+
 # --- one cell ---------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Cell:
@@ -450,4 +495,23 @@ def markdown_table(cfg: ObservationStudyConfig, summary: Sequence[dict]) -> str:
             f"| {_pm(r['steps'], '.1f', 1000.0)} | {_pm(r['seconds'], '.1f')} "
             f"| {_pm(r['final_fraction'], '.3f')} | {_pm(r['final_success'], '.3f')} | {r['train_seconds']:.1f} |"
         )
+    return "\n".join(lines)
+
+
+def ceiling_table(cfg: ObservationStudyConfig) -> str:
+    """:func:`observation_ceiling` for every setting and observation type, as Markdown."""
+    import envs
+
+    lines = [
+        "| setting | observation | non-terminal states | distinct observations | conflicted states "
+        "| a policy over observations gets (of the optimum) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for s in cfg.settings:
+        mdp = setting_mdp(s)
+        for o in cfg.observations:
+            c = observation_ceiling(mdp, np.asarray(envs.observation_table(mdp, obs_config(o))))
+            lines.append(
+                f"| {s} | {o} | {c['states']} | {c['distinct']} | {c['conflicted']} | {c['lower_bound']:.3f} |"
+            )
     return "\n".join(lines)

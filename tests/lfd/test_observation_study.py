@@ -18,6 +18,7 @@ from lfd.experiments.observation_study import (
     exact_greedy_value,
     markdown_table,
     obs_config,
+    observation_ceiling,
     preset,
     reached,
     run_cell,
@@ -212,3 +213,31 @@ def test_ppo_on_the_compact_view_reaches_the_optimum():
     before = [p["exact_value"] for p in r["curve"] if p["timesteps"] < steps]
     at = next(p for p in r["curve"] if p["timesteps"] == steps)
     assert at["exact_value"] >= 0.99 * opt and max(before) < 0.99 * opt
+
+
+def test_observation_ceiling_against_brute_force():
+    mdp = setting_mdp("family:3")
+    q = mdp.q_values(0, mdp.optimal[0][1])
+    for obs in ("compact", "egocentric", "full"):
+        table = np.asarray(envs.observation_table(mdp, obs_config(obs)))
+        c = observation_ceiling(mdp, table)
+        groups: dict[bytes, list[int]] = {}
+        for s in np.flatnonzero(~mdp.terminal):
+            groups.setdefault(table[s].tobytes(), []).append(int(s))
+        conflicted = 0
+        for members in groups.values():
+            sets = [set(np.flatnonzero(q[s] >= q[s].max() - 1e-9)) for s in members]
+            if not set.intersection(*sets):
+                conflicted += len(members)
+        assert (c["states"], c["distinct"], c["conflicted"]) == (
+            int((~mdp.terminal).sum()),
+            len(groups),
+            conflicted,
+        )
+        assert 0 <= c["lower_bound"] <= 1 + 1e-9
+    # the full view identifies the state: nothing conflicts and the optimum is reached
+    assert c["distinct"] == c["states"] and c["conflicted"] == 0
+    assert c["lower_bound"] == pytest.approx(1.0, abs=1e-9)
+    # the compact view cannot tell the layouts apart
+    compact = observation_ceiling(mdp, np.asarray(envs.observation_table(mdp, obs_config("compact"))))
+    assert compact["distinct"] < compact["states"] and compact["conflicted"] > 0

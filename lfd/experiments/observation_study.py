@@ -474,15 +474,17 @@ def summarise(cfg: ObservationStudyConfig, results: Sequence[dict]) -> list[dict
     return rows
 
 
-def _pm(x: tuple[float, float] | None, fmt: str, scale: float = 1.0) -> str:
+def _pm(x: tuple[float, float] | None, fmt: str, scale: float = 1.0, n: int = 2) -> str:
+    """``mean ± half-width``; over a single seed (``n`` 1) the value alone, marked so."""
     if x is None:
         return "not reached"
     m, h = x[0] / scale, x[1] / scale
-    return f"{m:{fmt}} ± {h:{fmt}}"
+    return f"{m:{fmt}} ± {h:{fmt}}" if n > 1 else f"{m:{fmt}} (1 seed)"
 
 
 def markdown_table(cfg: ObservationStudyConfig, summary: Sequence[dict]) -> str:
-    """The summary as a Markdown table (steps in thousands; ``±`` is the 95% CI half-width)."""
+    """The summary as a Markdown table (steps in thousands; ``±`` is the 95% CI half-width over
+    the seeds that reached, for steps and seconds, and over all seeds for the final values)."""
     pct = f"{cfg.threshold * 100:g}%"
     head = (
         f"| setting | algorithm | observation | reached {pct} | steps to {pct} (k) | seconds to {pct} "
@@ -492,8 +494,9 @@ def markdown_table(cfg: ObservationStudyConfig, summary: Sequence[dict]) -> str:
     for r in summary:
         lines.append(
             f"| {r['setting']} | {r['algo'].upper()} | {r['obs']} | {r['reached']}/{r['seeds']} "
-            f"| {_pm(r['steps'], '.1f', 1000.0)} | {_pm(r['seconds'], '.1f')} "
-            f"| {_pm(r['final_fraction'], '.3f')} | {_pm(r['final_success'], '.3f')} | {r['train_seconds']:.1f} |"
+            f"| {_pm(r['steps'], '.1f', 1000.0, r['reached'])} | {_pm(r['seconds'], '.1f', 1.0, r['reached'])} "
+            f"| {_pm(r['final_fraction'], '.3f', 1.0, r['seeds'])} | {_pm(r['final_success'], '.3f', 1.0, r['seeds'])} "
+            f"| {r['train_seconds']:.1f} |"
         )
     return "\n".join(lines)
 

@@ -182,7 +182,11 @@ def test_summary_counts_seeds_that_reached():
     assert (s["seeds"], s["reached"]) == (3, 2)
     assert s["steps"][0] == pytest.approx(2_000)
     assert s["final_fraction"][0] == pytest.approx(0.7)
-    assert "2/3" in markdown_table(cfg, [s])
+    line = markdown_table(cfg, [s]).splitlines()[2]
+    assert "| 2/3 | 2.0 ± " in line and "0.700 ± " in line
+    rows[1]["steps_to_threshold"] = rows[1]["seconds_to_threshold"] = None
+    (one,) = summarise(cfg, rows)
+    assert "| 1/3 | 1.0 (1 seed) | 1.0 (1 seed) |" in markdown_table(cfg, [one])
 
 
 def test_script_prints_the_table(tmp_path, capsys):

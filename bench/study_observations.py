@@ -28,6 +28,7 @@ def main(argv: list[str] | None = None) -> dict:
         ObservationStudyError,
         ceiling_table,
         markdown_table,
+        plot_curves,
         preset,
         run_grid,
         summarise,
@@ -41,6 +42,7 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--seed", type=int, action="append", default=None, help="run only these seeds (repeat)")
     ap.add_argument("--set", action="append", default=[], metavar="FIELD=JSON", help="override a setting")
     ap.add_argument("--json", action="store_true", help="print the summary as JSON instead of Markdown")
+    ap.add_argument("--plot", type=Path, default=None, help="also write the learning curves to this PNG")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s", stream=sys.stderr)
     overrides = {}
@@ -81,6 +83,8 @@ def main(argv: list[str] | None = None) -> dict:
     ceiling = ceiling_table(cfg)
     write_json_atomic(out / "summary.json", {"config": cfg.to_dict(), "rows": summary})
     write_text_atomic(out / "summary.md", table + "\n\n" + ceiling + "\n")
+    if args.plot is not None:
+        plot_curves(cfg, results, args.plot)
     print(json.dumps(summary, indent=2) if args.json else f"{table}\n\n{ceiling}")
     print(f"wall time of this call: {time.perf_counter() - t0:.0f} s; results in {out}", file=sys.stderr)
     return {"config": cfg.to_dict(), "rows": summary}

@@ -216,6 +216,17 @@ def reached(curve: Sequence[dict], threshold: float, optimal: float) -> tuple[in
     return (None, None) if steps is None else (int(steps), secs)
 
 
+def stayed(curve: Sequence[dict], threshold: float, optimal: float) -> tuple[int | None, float | None]:
+    """Steps and wall seconds of the first curve point from which every later point has
+    ``exact_value >= threshold * optimal`` (``None, None`` if the last one is below)."""
+    at = None
+    for p in reversed(curve):
+        if p["exact_value"] < threshold * optimal:
+            break
+        at = p
+    return (None, None) if at is None else (int(at["timesteps"]), float(at.get("wall_time", float("nan"))))
+
+
 class ExactCurve:
     """Records the exact value of a model's greedy policy: ``point(model, n)`` appends
     ``{timesteps, exact_value, wall_time}``; ``wall_time`` is the time since the curve started
@@ -446,7 +457,8 @@ def run_grid(
 def summarise(cfg: ObservationStudyConfig, results: Sequence[dict]) -> list[dict]:
     """One row per (setting, algorithm, observation): ``seeds``, ``reached`` (how many seeds
     reached the threshold), ``steps`` / ``seconds`` (mean and 95% CI half-width over the seeds
-    that reached; None if none did), ``final_fraction`` and ``final_success`` (mean and half-width
+    that reached; None if none did), ``stayed`` and ``stayed_steps`` (likewise for the step from
+    which the curve stays at the threshold to the end, :func:`stayed`), ``final_fraction`` and ``final_success`` (mean and half-width
     over all seeds), ``train_seconds`` (mean)."""
     from lfd.experiments.report import ci95
 
@@ -458,6 +470,8 @@ def summarise(cfg: ObservationStudyConfig, results: Sequence[dict]) -> list[dict
                 if not rs:
                     continue
                 hit = [r for r in rs if r["steps_to_threshold"] is not None]
+                kept = [stayed(r["curve"], cfg.threshold, r["optimal_value"]) for r in rs]
+                kept = [k for k in kept if k[0] is not None]
                 row = {
                     "setting": s,
                     "algo": a,
@@ -466,6 +480,8 @@ def summarise(cfg: ObservationStudyConfig, results: Sequence[dict]) -> list[dict
                     "reached": len(hit),
                     "steps": ci95([r["steps_to_threshold"] for r in hit]) if hit else None,
                     "seconds": ci95([r["seconds_to_threshold"] for r in hit]) if hit else None,
+                    "stayed": len(kept),
+                    "stayed_steps": ci95([k[0] for k in kept]) if kept else None,
                     "final_fraction": ci95([r["final_fraction"] for r in rs]),
                     "final_success": ci95([r["final_success"] for r in rs]),
                     "train_seconds": float(np.mean([r["train_seconds"] for r in rs])),
@@ -488,13 +504,14 @@ def markdown_table(cfg: ObservationStudyConfig, summary: Sequence[dict]) -> str:
     pct = f"{cfg.threshold * 100:g}%"
     head = (
         f"| setting | algorithm | observation | reached {pct} | steps to {pct} (k) | seconds to {pct} "
-        "| final value / optimum | final P(success) | training s |"
+        f"| stayed at {pct} from (k) | final value / optimum | final P(success) | training s |"
     )
-    lines = [head, "|---|---|---|---|---|---|---|---|---|"]
+    lines = [head, "|---|---|---|---|---|---|---|---|---|---|"]
     for r in summary:
         lines.append(
             f"| {r['setting']} | {r['algo'].upper()} | {r['obs']} | {r['reached']}/{r['seeds']} "
             f"| {_pm(r['steps'], '.1f', 1000.0, r['reached'])} | {_pm(r['seconds'], '.1f', 1.0, r['reached'])} "
+            f"| {r['stayed']}/{r['seeds']}: {_pm(r['stayed_steps'], '.1f', 1000.0, r['stayed'])} "
             f"| {_pm(r['final_fraction'], '.3f', 1.0, r['seeds'])} | {_pm(r['final_success'], '.3f', 1.0, r['seeds'])} "
             f"| {r['train_seconds']:.1f} |"
         )
@@ -518,3 +535,36 @@ def ceiling_table(cfg: ObservationStudyConfig) -> str:
                 f"| {s} | {o} | {c['states']} | {c['distinct']} | {c['conflicted']} | {c['lower_bound']:.3f} |"
             )
     return "\n".join(lines)
+
+
+def plot_curves(cfg: ObservationStudyConfig, results: Sequence[dict], path: str | Path) -> Path:
+    """Mean exact value (fraction of the optimum) against environment steps, one panel per setting
+    and algorithm, one line per observation type, shaded between the seeds' minimum and maximum;
+    written to ``path`` (PNG) atomically."""
+    from matplotlib.figure import Figure
+
+    from lfd.experiments.plots import save_figure
+
+    fig = Figure(figsize=(3.6 * len(cfg.algos), 2.8 * len(cfg.settings)))
+    axes = fig.subplots(len(cfg.settings), len(cfg.algos), squeeze=False)
+    for i, s in enumerate(cfg.settings):
+        for j, a in enumerate(cfg.algos):
+            ax = axes[i][j]
+            for o in cfg.observations:
+                rs = [r for r in results if (r["setting"], r["algo"], r["obs"]) == (s, a, o)]
+                if not rs:
+                    continue
+                n = min(len(r["curve"]) for r in rs)
+                x = np.array([p["timesteps"] for p in rs[0]["curve"][:n]]) / 1000
+                y = np.array([[p["exact_value"] / r["optimal_value"] for p in r["curve"][:n]] for r in rs])
+                (line,) = ax.plot(x, y.mean(axis=0), label=o)
+                ax.fill_between(x, y.min(axis=0), y.max(axis=0), color=line.get_color(), alpha=0.15)
+            ax.axhline(cfg.threshold, color="grey", lw=0.8, ls="--")
+            ax.set_ylim(-0.02, 1.02)
+            ax.set_title(f"{a.upper()} on {s}", fontsize=9)
+            ax.set_xlabel("environment steps (k)", fontsize=8)
+            if j == 0:
+                ax.set_ylabel("exact value / optimum", fontsize=8)
+    axes[0][0].legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    return save_figure(fig, Path(path))

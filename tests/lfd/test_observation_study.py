@@ -24,6 +24,7 @@ from lfd.experiments.observation_study import (
     run_cell,
     run_grid,
     setting_mdp,
+    stayed,
     summarise,
 )
 
@@ -79,6 +80,9 @@ def test_reached_is_the_first_point_at_the_threshold():
     assert reached(curve, 0.99, 1.0) == (10_000, 2.0)
     assert reached(curve, 1.0, 1.0) == (20_000, 4.0)
     assert reached(curve, 0.99, 2.0) == (None, None)
+    assert stayed(curve, 0.99, 1.0) == (20_000, 4.0)
+    assert stayed(curve, 0.9, 1.0) == (10_000, 2.0)
+    assert stayed(curve[:4], 0.99, 1.0) == (None, None)
 
 
 def test_family_optimum_is_the_mean_of_its_layouts_and_is_reached_through_the_full_view():
@@ -155,6 +159,8 @@ def test_run_grid_resumes_from_cell_files(tmp_path):
 def test_summary_counts_seeds_that_reached():
     cfg = preset("tiny", observations=("compact",), seeds=(0, 1, 2))
     base = {"setting": "SlipperyDistShift1-v0", "algo": "ppo", "obs": "compact", "train_seconds": 1.0}
+    base["optimal_value"] = 1.0
+    base["curve"] = [{"timesteps": 0, "exact_value": 0.0}, {"timesteps": 500, "exact_value": 1.0}]
     rows = [
         {
             **base,
@@ -183,7 +189,7 @@ def test_summary_counts_seeds_that_reached():
     assert s["steps"][0] == pytest.approx(2_000)
     assert s["final_fraction"][0] == pytest.approx(0.7)
     line = markdown_table(cfg, [s]).splitlines()[2]
-    assert "| 2/3 | 2.0 ± " in line and "0.700 ± " in line
+    assert "| 2/3 | 2.0 ± " in line and "0.700 ± " in line and "| 3/3: 0.5 ± 0.0 |" in line
     rows[1]["steps_to_threshold"] = rows[1]["seconds_to_threshold"] = None
     (one,) = summarise(cfg, rows)
     assert "| 1/3 | 1.0 (1 seed) | 1.0 (1 seed) |" in markdown_table(cfg, [one])
@@ -197,7 +203,11 @@ def test_script_prints_the_table(tmp_path, capsys):
     spec = importlib.util.spec_from_file_location("study_observations", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    mod.main(["--preset", "tiny", "--out", str(tmp_path), "--set", 'observations=["compact"]'])
+    png = tmp_path / "curves.png"
+    mod.main(
+        ["--preset", "tiny", "--out", str(tmp_path), "--set", 'observations=["compact"]', "--plot", str(png)]
+    )
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     out = capsys.readouterr().out
     assert out.startswith("| setting | algorithm | observation |")
     assert "| SlipperyDistShift1-v0 | PPO | compact |" in out

@@ -79,19 +79,20 @@ def _family_size(name: str) -> int | None:
 
 @dataclass(frozen=True)
 class ObservationStudyConfig:
-    """Settings of the observation study (see the module docstring)."""
+    """Settings of the observation study (see the module docstring); the defaults are the
+    study of README.md."""
 
     settings: tuple[str, ...] = setting(
-        ("SlipperyDistShift1-v0", "family:10"),
+        ("SlipperyDistShift1-v0", "family:20"),
         "training models: env names, or family:N (the union of the first N generated training layouts)",
     )
     algos: tuple[str, ...] = setting(ALGOS, "RL algorithms: ppo, a2c, dqn")
     observations: tuple[str, ...] = setting(
-        ("compact", "egocentric", "egocentric+compact"),
+        ("compact", "egocentric", "egocentric+compact", "full"),
         "observation types: compact, egocentric, egocentric+compact, full, full+compact",
     )
-    seeds: tuple[int, ...] = setting((0, 1, 2), "training seeds (each seeds SB3 and the vector env)")
-    total_timesteps: int = setting(60_000, "environment steps per run", min=1)
+    seeds: tuple[int, ...] = setting((0, 1, 2, 3, 4), "training seeds (each seeds SB3 and the vector env)")
+    total_timesteps: int = setting(100_000, "environment steps per run", min=1)
     eval_every: int = setting(5_000, "environment steps between exact evaluations", min=1)
     threshold: float = setting(0.99, "fraction of the exact optimum a run must reach", above=0, max=1)
     n_envs: int = setting(16, "parallel copies of the env", min=1)
@@ -123,8 +124,14 @@ class ObservationStudyConfig:
             vals = getattr(self, name)
             if not vals or len(set(vals)) != len(vals):
                 raise ObservationStudyError(f"{name} must be a non-empty list without repeats, got {vals}")
-        for s in self.settings:
-            _family_size(s)  # a malformed family:N fails here, before any training
+        for s in self.settings:  # a malformed family:N or an unknown env fails here, before any training
+            if _family_size(s) is None:
+                import envs
+
+                try:
+                    envs.EnvSpec.resolve(s)
+                except ValueError as e:
+                    raise ObservationStudyError(f"setting {s!r}: {e}") from None
 
     def stamp(self) -> dict:
         """The settings a run's result depends on (not which cells the grid holds)."""
@@ -139,12 +146,7 @@ class ObservationStudyConfig:
 
 PRESETS: dict[str, ObservationStudyConfig] = {
     # The measured study of README.md ("The observation study"): 2 x 3 x 4 x 5 = 120 runs.
-    "study": ObservationStudyConfig(
-        settings=("SlipperyDistShift1-v0", "family:20"),
-        observations=("compact", "egocentric", "egocentric+compact", "full"),
-        seeds=(0, 1, 2, 3, 4),
-        total_timesteps=100_000,
-    ),
+    "study": ObservationStudyConfig(),
     # Seconds: one layout, a few thousand steps, two observation types (tests and smoke runs).
     "tiny": ObservationStudyConfig(
         settings=("SlipperyDistShift1-v0",),

@@ -101,6 +101,8 @@ def test_config_errors_name_the_setting():
         ObservationStudyConfig(algos=("ppo", "sac"))
     with pytest.raises(ObservationStudyError, match="family:N"):
         ObservationStudyConfig(settings=("family:x",))
+    with pytest.raises(ObservationStudyError, match="Nope-v0"):
+        ObservationStudyConfig(settings=("Nope-v0",))
     with pytest.raises(ObservationStudyError, match="total_timesteps"):
         ObservationStudyConfig(total_timesteps=0)
     with pytest.raises(ObservationStudyError, match="unknown setting"):

@@ -371,8 +371,11 @@ def run_cell(cfg: ObservationStudyConfig, cell: Cell, mdp=None) -> dict:
             return True
 
     model.learn(cfg.total_timesteps, callback=_Eval())
-    if curve.points[-1]["timesteps"] != model.num_timesteps:
-        curve.point(model, model.num_timesteps)
+    if curve.points[-1]["timesteps"] == model.num_timesteps:
+        # SB3 updates after the step's callback (PPO and A2C at the end of a rollout, DQN after
+        # train_freq steps): a point taken at the last step may predate the last update.
+        curve.points.pop()
+    curve.point(model, model.num_timesteps)
     train_seconds = curve.points[-1]["wall_time"]
     opt = float(mdp.optimal_value)
     steps, secs = reached(curve.points, cfg.threshold, opt)

@@ -124,7 +124,8 @@ def test_run_cell_is_deterministic_and_its_final_value_is_exact():
     c = run_cell(cfg, Cell("SlipperyDistShift1-v0", "ppo", "egocentric+compact", 1), mdp)
     assert _without_wall(a) == _without_wall(b)
     assert a["final_actions"] != c["final_actions"]
-    assert [p["timesteps"] for p in a["curve"]] == [0, 1_024, 2_048]
+    # the last point is taken after learn(), so after the last update (SB3 updates after the step's callback)
+    assert [p["timesteps"] for p in a["curve"]] == [0, 1_024, 2_048] and a["env_steps"] == 2_048
     st = markov_stats(mdp, np.array(a["final_actions"]))
     assert a["final_value"] == pytest.approx(st.expected_return, abs=1e-12)
     assert a["final_success"] == pytest.approx(st.p_success, abs=1e-12)

@@ -194,19 +194,21 @@ def obs_config(name: str):
     return envs.ObsConfig(type=name, flat=True) if name in ("egocentric", "full") else envs.ObsConfig.of(name)
 
 
-def greedy_table(model, table: np.ndarray) -> np.ndarray:
-    """``[S]``: the greedy action of an SB3 model (anything with ``predict``) in every state, from
-    the observation table ``[S, ...]``."""
-    a, _ = model.predict(np.asarray(table), deterministic=True)
-    return np.asarray(a, dtype=np.int64).reshape(len(table))
+def greedy_policy(model, obs: str):
+    """The model's greedy policy over the observation ``obs`` (one of :data:`OBSERVATIONS`), as the
+    workbench runs it: :class:`lfd.policies.SB3Policy`, whose ``table(mdp)`` is the argmax action
+    of ``model.predict`` in every state, read from :func:`envs.observation_table`."""
+    from lfd.policies import SB3Policy
+
+    return SB3Policy(model, name="observation-study", obs=obs_config(obs))
 
 
-def exact_greedy_value(model, table: np.ndarray, mdp) -> float:
-    """The exact expected return on ``mdp`` of the model's greedy policy over the observations
-    ``table`` (``table[s]``: what the env shows in state ``s``)."""
-    from lfd.exact import markov_stats
+def exact_greedy_value(model, obs: str, mdp) -> float:
+    """The exact expected return on ``mdp`` of the model's greedy policy over ``obs``
+    (:func:`lfd.exact.exact`: a Markov chain through the model, no sampling)."""
+    from lfd.exact import exact
 
-    return float(markov_stats(mdp, greedy_table(model, table)).expected_return)
+    return float(exact(greedy_policy(model, obs), mdp).expected_return)
 
 
 def reached(curve: Sequence[dict], threshold: float, optimal: float) -> tuple[int | None, float | None]:
@@ -230,12 +232,12 @@ def stayed(curve: Sequence[dict], threshold: float, optimal: float) -> tuple[int
 
 
 class ExactCurve:
-    """Records the exact value of a model's greedy policy: ``point(model, n)`` appends
+    """Records the exact value of a model's greedy policy over ``obs`` on ``mdp``: ``point(model, n)`` appends
     ``{timesteps, exact_value, wall_time}``; ``wall_time`` is the time since the curve started
     less the time spent in evaluations (training time only)."""
 
-    def __init__(self, mdp, table: np.ndarray) -> None:
-        self.mdp, self.table = mdp, table
+    def __init__(self, mdp, obs: str) -> None:
+        self.mdp, self.obs = mdp, obs
         self.points: list[dict] = []
         self.t0 = time.perf_counter()
         self.eval_time = 0.0
@@ -243,7 +245,7 @@ class ExactCurve:
     def point(self, model, timesteps: int) -> dict:
         t = time.perf_counter()
         wall = t - self.t0 - self.eval_time  # training time so far: the evaluations before excluded
-        v = exact_greedy_value(model, self.table, self.mdp)
+        v = exact_greedy_value(model, self.obs, self.mdp)
         self.eval_time += time.perf_counter() - t
         p = {"timesteps": int(timesteps), "exact_value": v, "wall_time": wall}
         self.points.append(p)
@@ -354,7 +356,7 @@ def run_cell(cfg: ObservationStudyConfig, cell: Cell, mdp=None) -> dict:
         curve_every=cfg.eval_every,
     )
     model = make_model(rl, venv, cell.seed)
-    curve = ExactCurve(mdp, table)
+    curve = ExactCurve(mdp, cell.obs)
     curve.point(model, 0)
     every = cfg.eval_every
 
@@ -380,7 +382,7 @@ def run_cell(cfg: ObservationStudyConfig, cell: Cell, mdp=None) -> dict:
     opt = float(mdp.optimal_value)
     steps, secs = reached(curve.points, cfg.threshold, opt)
     final = curve.points[-1]["exact_value"]
-    final_actions = greedy_table(model, table)
+    final_actions = greedy_policy(model, cell.obs).table(mdp)
     final_stats = markov_stats(mdp, final_actions)
     return {
         **asdict(cell),

@@ -3,6 +3,7 @@ model's optimum, the reached-step logic, determinism, and resuming from per-cell
 
 import json
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -38,6 +39,7 @@ class LookupModel:
         self.index = {r.tobytes(): s for s, r in enumerate(rows)}
         assert len(self.index) == len(rows), "observation rows must identify the state"
         self.actions = np.asarray(actions)
+        self.observation_space = gym.spaces.Box(0.0, 255.0, shape=(rows.shape[1],), dtype=np.float32)
 
     def predict(self, obs, deterministic=True):
         rows = np.asarray(obs).reshape(len(obs), -1)
@@ -52,13 +54,13 @@ def test_optimal_policy_over_observations_reaches_at_step_0_and_random_does_not(
     mdp = setting_mdp("SlipperyDistShift1-v0")
     table = np.asarray(envs.observation_table(mdp, obs_config("compact")))
     best = LookupModel(table, _optimal_stationary(mdp))
-    curve = ExactCurve(mdp, table)
+    curve = ExactCurve(mdp, "compact")
     curve.point(best, 0)
     assert curve.points[0]["exact_value"] == pytest.approx(mdp.optimal_value, rel=1e-9)
     assert reached(curve.points, 0.99, mdp.optimal_value)[0] == 0
 
     rng = np.random.default_rng(0)
-    rand = ExactCurve(mdp, table)
+    rand = ExactCurve(mdp, "compact")
     for n in (0, 5_000, 10_000):
         rand.point(LookupModel(table, rng.integers(mdp.n_actions, size=mdp.n_states)), n)
     values = [p["exact_value"] for p in rand.points]
@@ -92,7 +94,7 @@ def test_family_optimum_is_the_mean_of_its_layouts_and_is_reached_through_the_fu
     assert mdp.optimal_value == pytest.approx(np.mean(per_layout), rel=1e-9)
     table = np.asarray(envs.observation_table(mdp, obs_config("full")))
     assert table.shape == (mdp.n_states, 9 * 7 * 3)
-    value = exact_greedy_value(LookupModel(table, _optimal_stationary(mdp)), table, mdp)
+    value = exact_greedy_value(LookupModel(table, _optimal_stationary(mdp)), "full", mdp)
     assert value == pytest.approx(mdp.optimal_value, rel=1e-9)
 
 

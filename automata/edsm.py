@@ -88,28 +88,18 @@ def edsm(fpta: FPTA, alphabet: Sequence[str] | None = None) -> PDFA:
     counts = np.zeros((R, K), dtype=np.int64)
     stops = np.zeros(R, dtype=np.int64)
     parent, sym = fpta.parent, fpta.sym
-    if fpta.n_nodes > 1:
-        # Breadth-first: one level at a time, vectorised.
-        depth = fpta.depth
-        order = np.argsort(depth[1:], kind="stable") + 1
-        bounds = np.searchsorted(depth[order], np.arange(1, int(depth.max()) + 2))
-        for lo, hi in itertools.pairwise(bounds):
-            nodes = order[lo:hi]
-            src = state[parent[nodes]]
-            state[nodes] = delta[src, sym[nodes]]
-            np.add.at(counts, (src, sym[nodes]), fpta.count[nodes])
+    # The tree's nodes are numbered breadth-first (automata.fpta): one level at a time, vectorised.
+    bounds = np.searchsorted(fpta.depth, np.arange(1, int(fpta.depth.max()) + 2))
+    for lo, hi in itertools.pairwise(bounds):
+        src = state[parent[lo:hi]]
+        state[lo:hi] = delta[src, sym[lo:hi]]
+        np.add.at(counts, (src, sym[lo:hi]), fpta.count[lo:hi])
     np.add.at(stops, state, fpta.stops)
     targets = np.where(counts > 0, delta, -1)
-    # Keep the states the accepted traces reach.
+    # Keep the states the accepted traces reach: those of the nodes they arrive at.
     keep = np.zeros(R, dtype=bool)
     keep[0] = True
-    frontier = [0]
-    while frontier:
-        q = frontier.pop()
-        for t in targets[q][targets[q] >= 0]:
-            if not keep[t]:
-                keep[t] = True
-                frontier.append(int(t))
+    keep[state[fpta.count > 0]] = True
     index = np.cumsum(keep) - 1
     targets = np.where(targets >= 0, index[np.maximum(targets, 0)], -1)[keep]
     return pdfa_from_counts(fpta.alphabet, counts[keep], targets, stops[keep], alphabet)

@@ -106,50 +106,23 @@ def run_one(spec: LabelledSpec, n_train: int, n_test: int = 1000, aalpy_edsm: bo
         warnings.filterwarnings("ignore")
         R = run_RPNI(rpni_data(acc, rej), "dfa", print_info=False)
     t3 = time.perf_counter()
+
+    def scored(name, n_states, secs, accepts, model):
+        return name, n_states, secs, accepts(model, prob.test_accepted), accepts(model, prob.test_rejected)
+
     learned = [
-        (
-            "edsm",
-            E.n_states,
-            t0 - te,
-            pdfa_accepts(E, prob.test_accepted),
-            pdfa_accepts(E, prob.test_rejected),
-        ),
-        (
-            "alergia-negative",
-            A.n_states,
-            t1 - t0,
-            pdfa_accepts(A, prob.test_accepted),
-            pdfa_accepts(A, prob.test_rejected),
-        ),
-        (
-            "alergia",
-            B.n_states,
-            t2 - t1,
-            pdfa_accepts(B, prob.test_accepted),
-            pdfa_accepts(B, prob.test_rejected),
-        ),
-        (
-            "rpni",
-            len(R.states),
-            t3 - t2,
-            dfa_accepts(R, prob.test_accepted),
-            dfa_accepts(R, prob.test_rejected),
-        ),
+        scored("edsm", E.n_states, t0 - te, pdfa_accepts, E),
+        scored("alergia-negative", A.n_states, t1 - t0, pdfa_accepts, A),
+        scored("alergia", B.n_states, t2 - t1, pdfa_accepts, B),
+        scored("rpni", len(R.states), t3 - t2, dfa_accepts, R),
     ]
     if aalpy_edsm and spec.n_states <= 20:
+        t3 = time.perf_counter()  # the scoring above is not aalpy's time
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore")
             AE = run_EDSM(rpni_data(acc, rej), "dfa", print_info=False)
         t4 = time.perf_counter()
-        learned.append(
-            (
-                "aalpy-edsm",
-                len(AE.states),
-                t4 - t3,
-                dfa_accepts(AE, prob.test_accepted),
-                dfa_accepts(AE, prob.test_rejected),
-            )
-        )
+        learned.append(scored("aalpy-edsm", len(AE.states), t4 - t3, dfa_accepts, AE))
     for name, states, secs, fa, fr in learned:
         r = rates(fa, fr)
         train_rej_ok = None

@@ -97,6 +97,11 @@ def training_model(demos, env, history: str = "none") -> TabularMDP:
     )
 
 
+def layout_names(demos) -> list[str]:
+    """The names of the layouts a policy was trained on (for its manifest)."""
+    return [e.name for e in demos.envs] if demos is not None else []
+
+
 def demo_trajectories(demos, mdp: TabularMDP, obs: str, fixed_horizon: bool = False):
     """imitation trajectories of ``demos`` over ``obs`` (see :meth:`lfd.demos.Demos.to_imitation`)."""
     cfg = obs_config(obs)

@@ -31,6 +31,7 @@ from lfd.demos import Demos
 from lfd.learners._obs import (
     check_obs_history,
     demo_trajectories,
+    layout_names,
     net_kwargs,
     obs_config,
     obs_setting,
@@ -157,13 +158,8 @@ class BC(Learner):
         else:
             view = obs_config(config.obs) or "compact"
             manifest = PolicyManifest.make(
-                self.name, "sb3-actor-critic", POLICY_FILE, env, view, layouts=_layout_names(demos)
+                self.name, "sb3-actor-critic", POLICY_FILE, env, view, layouts=layout_names(demos)
             )
         save_policy(out, manifest, pol.model.save)
         write_csv_atomic(out / "curve.csv", curve)
         return Fitted(pol, curve=tuple(curve))
-
-
-def _layout_names(demos) -> list[str]:
-    """The names of the layouts a policy was trained on (for its manifest)."""
-    return [e.name for e in demos.envs] if demos is not None else []

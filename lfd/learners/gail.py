@@ -68,6 +68,7 @@ from lfd.demos import Demos
 from lfd.learners._obs import (
     check_obs_history,
     demo_trajectories,
+    layout_names,
     net_kwargs,
     obs_config,
     obs_setting,
@@ -332,9 +333,14 @@ class GAILLearner(Learner):
         # The last checkpoint saved the model; the manifest makes the folder a policy.
         if memory is None:
             view = obs_config(config.obs)
-            layouts = [e.name for e in demos.envs]
             manifest = PolicyManifest.make(
-                self.name, "sb3-ppo", MODEL_FILE, env, view or "compact", name=name, layouts=layouts
+                self.name,
+                "sb3-ppo",
+                MODEL_FILE,
+                env,
+                view or "compact",
+                name=name,
+                layouts=layout_names(demos),
             )
             pol = SB3Policy(gen, name=name, obs=view)
         else:

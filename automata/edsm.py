@@ -80,21 +80,42 @@ def edsm(fpta: FPTA, alphabet: Sequence[str] | None = None) -> PDFA:
         The PDFA; its states are the DFA's states that accepted traces reach, in the DFA's order
         (the initial state first).
     """
-    _, delta = edsm_dfa(fpta)
-    R, K = delta.shape
-    # Run the tree through the DFA: node n is in state state[n] (parents come first, breadth-first).
+    return pdfa_on_dfa(fpta, edsm_dfa(fpta)[1], alphabet)
+
+
+def run_tree(fpta: FPTA, delta: np.ndarray) -> np.ndarray:
+    """``[M]``: the state of a DFA (``delta[q, x]``, -1 for none; state 0 initial) each tree node's
+    prefix leads to, -1 where it leaves the DFA's transitions."""
     state = np.empty(fpta.n_nodes, dtype=np.int64)
     state[0] = 0
-    counts = np.zeros((R, K), dtype=np.int64)
-    stops = np.zeros(R, dtype=np.int64)
-    parent, sym = fpta.parent, fpta.sym
     # The tree's nodes are numbered breadth-first (automata.fpta): one level at a time, vectorised.
     bounds = np.searchsorted(fpta.depth, np.arange(1, int(fpta.depth.max()) + 2))
     for lo, hi in itertools.pairwise(bounds):
-        src = state[parent[lo:hi]]
-        state[lo:hi] = delta[src, sym[lo:hi]]
-        np.add.at(counts, (src, sym[lo:hi]), fpta.count[lo:hi])
-    np.add.at(stops, state, fpta.stops)
+        src = state[fpta.parent[lo:hi]]
+        state[lo:hi] = np.where(src >= 0, delta[np.maximum(src, 0), fpta.sym[lo:hi]], -1)
+    return state
+
+
+def pdfa_on_dfa(fpta: FPTA, delta: np.ndarray, alphabet: Sequence[str] | None = None) -> PDFA:
+    """The PDFA with the support of a DFA consistent with the tree and the accepted traces'
+    frequencies on it (module docstring, "The PDFA").
+
+    Args:
+        fpta: the prefix tree.
+        delta: ``[R, |Sigma|]``, the DFA (state 0 initial, -1 for no transition); every accepted
+            trace must stay on its transitions.
+        alphabet: the PDFA's alphabet (default the tree's).
+    """
+    R, K = delta.shape
+    state = run_tree(fpta, delta)
+    on = state[fpta.parent[1:]] >= 0
+    counts = np.zeros((R, K), dtype=np.int64)
+    np.add.at(counts, (state[fpta.parent[1:]][on], fpta.sym[1:][on]), fpta.count[1:][on])
+    stops = np.zeros(R, dtype=np.int64)
+    arrived = state >= 0
+    np.add.at(stops, state[arrived], fpta.stops[arrived])
+    if (fpta.count[~arrived] > 0).any():
+        raise ValueError("an accepted trace leaves the DFA's transitions")
     targets = np.where(counts > 0, delta, -1)
     # Keep the states the accepted traces reach: those of the nodes they arrive at.
     keep = np.zeros(R, dtype=bool)

@@ -43,9 +43,15 @@ Learners (:class:`Algo`):
   generalises from far fewer traces than ``alergia-negative`` on random targets
   (README, "Accepted and rejected traces"); every rejected training trace has
   probability 0. It has no parameter: ``eps`` must be None.
+* ``dfasat``: exact identification (:mod:`automata.dfasat`; Heule and Verwer, ICGI 2010):
+  the *smallest* DFA consistent with the accepted and rejected traces, found by a SAT
+  solver on a growing part of the prefix tree, with the accepted traces' frequencies on
+  it; EDSM's DFA when the solver's conflict budget runs out. Slower than ``edsm``, and
+  it generalises where EDSM's greedy merges go wrong (README, "Accepted and rejected
+  traces"). No parameter either.
 
-The learners other than ``alergia-negative`` and ``edsm`` refuse rejected traces
-rather than ignore them.
+The learners other than ``alergia-negative``, ``edsm`` and ``dfasat`` refuse rejected
+traces rather than ignore them.
 
 ``eps="auto"`` chooses the parameter by k-fold held-out log-likelihood on the
 given traces only (:func:`automata.select.select_eps`).
@@ -69,6 +75,7 @@ from enum import Enum
 import numpy as np
 
 from automata.alergia import alergia
+from automata.dfasat import dfasat
 from automata.edsm import edsm
 from automata.fpta import FPTA, build_fpta
 from automata.mdi import mdi
@@ -89,11 +96,14 @@ class Algo(str, Enum):
     mdi = "mdi"
     alergia_negative = "alergia-negative"
     edsm = "edsm"
+    dfasat = "dfasat"
 
 
-NATIVE = (Algo.alergia, Algo.mdi, Algo.alergia_negative, Algo.edsm)
+NATIVE = (Algo.alergia, Algo.mdi, Algo.alergia_negative, Algo.edsm, Algo.dfasat)
 #: The learners that use rejected traces.
-NEGATIVE = (Algo.alergia_negative, Algo.edsm)
+NEGATIVE = (Algo.alergia_negative, Algo.edsm, Algo.dfasat)
+#: The learners without a parameter (``eps`` must be None; :func:`default_eps` gives them 0).
+PARAMETERLESS = (Algo.edsm, Algo.dfasat)
 #: MDI's default ``alpha * n_traces``: the log-likelihood (nats) a merge may lose per state removed.
 MDI_NATS_PER_STATE = 2.0
 
@@ -106,7 +116,7 @@ def default_eps(algo: Algo | str, n_traces: int) -> float:
     loosely as traces are added.)"""
     if Algo(algo) is Algo.mdi:
         return MDI_NATS_PER_STATE / max(n_traces, 1)
-    if Algo(algo) is Algo.edsm:
+    if Algo(algo) in PARAMETERLESS:
         return 0
     return 0.05
 
@@ -183,9 +193,9 @@ def check_eps(algo: Algo, eps: float) -> float:
     (EDSM has none: :func:`default_eps` gives it 0)."""
     if isinstance(eps, bool) or not isinstance(eps, (int, float)) or not math.isfinite(eps):
         raise ValueError(f"eps must be a number or 'auto', got {eps!r}")
-    if algo is Algo.edsm:
+    if algo in PARAMETERLESS:
         if eps != 0:
-            raise ValueError(f"edsm has no parameter; got eps={eps}")
+            raise ValueError(f"{algo.value} has no parameter; got eps={eps}")
         return 0.0
     if algo is Algo.mdi:
         if eps < 0:
@@ -213,10 +223,12 @@ def learn_fpta(
     if fpta.rejected is not None and algo not in NEGATIVE:
         raise ValueError(
             f"{algo.value} learns from accepted traces only; this prefix tree holds "
-            f"{fpta.n_rejected} rejected ones (use alergia-negative or edsm)"
+            f"{fpta.n_rejected} rejected ones (use alergia-negative, edsm or dfasat)"
         )
     if algo is Algo.edsm:
         return edsm(fpta, alphabet=alphabet)
+    if algo is Algo.dfasat:
+        return dfasat(fpta, alphabet=alphabet)
     if algo in (Algo.alergia, Algo.alergia_negative):
         return alergia(fpta, eps, same_symbol=True, alphabet=alphabet, max_states=max_states)
     if algo is Algo.mdi:
@@ -288,12 +300,14 @@ def learn_pdfa(
     if rejected and algo not in NEGATIVE:
         raise ValueError(
             f"{algo.value} learns from accepted traces only; "
-            f"use alergia-negative or edsm to learn from the {len(rejected)} rejected ones"
+            f"use alergia-negative, edsm or dfasat to learn from the {len(rejected)} rejected ones"
         )
-    if eps is not None and algo is Algo.edsm:
-        raise ValueError(f"edsm has no parameter; eps={eps!r} is for alergia and mdi")
-    if algo is Algo.edsm and not rejected:
-        log.warning("edsm without rejected traces: every merge is consistent, so it learns one state")
+    if eps is not None and algo in PARAMETERLESS:
+        raise ValueError(f"{algo.value} has no parameter; eps={eps!r} is for alergia and mdi")
+    if algo in PARAMETERLESS and not rejected:
+        log.warning(
+            "%s without rejected traces: every merge is consistent, so it learns one state", algo.value
+        )
     eps = resolve_eps(traces, algo, eps)
     if algo in NATIVE:
         fpta = build_fpta(traces, rejected if algo in NEGATIVE else None)

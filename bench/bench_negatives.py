@@ -1,9 +1,10 @@
-"""Learning from accepted and rejected traces: ``alergia-negative`` and ``edsm`` against aalpy's
-RPNI called directly on the same data.
+"""Learning from accepted and rejected traces: ``alergia-negative``, ``edsm`` and ``dfasat`` against
+aalpy's RPNI called directly on the same data.
 
 * *ours*: ``learn_pdfa(accepted, algo, rejected=rejected)`` with ``algo`` ``alergia-negative``
-  (``eps = 0.05``) and ``edsm`` (encoding, the prefix tree of both labels, the compiled merging,
-  the PDFA, and the check that every rejected trace has probability 0);
+  (``eps = 0.05``), ``edsm`` and ``dfasat`` (encoding, the prefix tree of both labels, the
+  compiled merging or the SAT search, the PDFA, and the check that every rejected trace has
+  probability 0);
 * *aalpy*: ``run_RPNI(data, "dfa", print_info=False)`` with ``data = [(tuple(trace), label),
   ...]`` built before the clock starts (its default GSM implementation).
 
@@ -20,7 +21,8 @@ with ``10^3`` and ``10^4`` traces of each label. Times are CPU seconds of this p
 target) and, beside it, off (as ``timeit`` does); interleaved, best of at least ``repeats`` runs and
 of about 2 s per side, after a warm-up call of each. (A forced collection after each call, as
 ``bench_models`` does, would add the traversal of the whole heap, about 0.06 s here, to both sides.)
-Target: ours at most 20% slower than aalpy (``ratio <= 1.2``). Run: ``make bench BENCH=negatives``.
+Target: ours at most 20% slower than aalpy (``ratio <= 1.2``) for ``alergia-negative`` and ``edsm``;
+``dfasat`` solves an NP-hard problem exactly and its ratio is reported. Run: ``make bench BENCH=negatives``.
 """
 
 from __future__ import annotations
@@ -83,13 +85,15 @@ def random_dfa(n: int) -> tuple[list, list]:
     return p.train_accepted, p.train_rejected
 
 
-LEARNERS = ("alergia-negative", "edsm")
+LEARNERS = ("alergia-negative", "edsm", "dfasat")
 
 
 def ours(acc, rej, algo: str = "alergia-negative"):
     from automata import learn_pdfa
 
-    return learn_pdfa(acc, algo, eps=0.05 if algo == "alergia-negative" else None, rejected=rej)
+    return learn_pdfa(
+        acc, algo, eps=0.05 if algo == "alergia-negative" else None, rejected=rej
+    )  # edsm, dfasat: none
 
 
 def aalpy_rpni(data):
@@ -144,7 +148,7 @@ def main(sizes=(1_000, 10_000), repeats: int = 3) -> dict:
                     f"[negatives] {name}, {n:,} accepted + {n:,} rejected traces ({r['symbols']:,} symbols; "
                     f"best of {runs}, CPU s): {algo} {r['ours_s']:.4f}s ({A.n_states} states) vs aalpy "
                     f"run_RPNI {r['aalpy_rpni_s']:.4f}s ({len(R.states)} states): ratio {r['ratio']:.3f} "
-                    f"(target <= 1.2) | collector off: {r['ours_gc_off_s']:.4f}s vs "
+                    f"({'reported: the exact learner' if algo == 'dfasat' else 'target <= 1.2'}) | collector off: {r['ours_gc_off_s']:.4f}s vs "
                     f"{r['aalpy_rpni_gc_off_s']:.4f}s (ratio {r['ratio_gc_off']:.3f})",
                     flush=True,
                 )

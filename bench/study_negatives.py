@@ -8,6 +8,10 @@ four learners on the same data, side by side:
 
 * ``edsm``: :func:`automata.learn_pdfa` with ``algo="edsm"`` and ``rejected=`` (blue-fringe
   evidence-driven state merging, :mod:`automata.edsm`);
+* ``dfasat``: the smallest consistent DFA by SAT (:mod:`automata.dfasat`; the same as
+  ``learn_pdfa(..., "dfasat", rejected=...)``, called through :func:`automata.dfasat.dfasat_dfa`
+  to record whether it was proved the smallest, ``exact``, or the conflict budget ran out and it
+  is EDSM's);
 * ``alergia-negative``: :func:`automata.learn_pdfa` with ``rejected=`` (``eps = 0.05``);
 * ``alergia``: the same learner on the accepted traces alone (what the rejected ones add);
 * ``rpni``: aalpy's ``run_RPNI(data, "dfa")`` called directly (its default GSM implementation),
@@ -55,7 +59,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from labelled import LabelledSpec, dfa_accepts, make_problem, pdfa_accepts, rates, rpni_data
 
 OUT = Path("runs/issue19")
-LEARNERS = ("edsm", "alergia-negative", "rpni", "aalpy-edsm", "alergia")
+LEARNERS = ("edsm", "dfasat", "alergia-negative", "rpni", "aalpy-edsm", "alergia")
 
 #: (kind, states, symbols, sparsity)
 SHAPES = (
@@ -82,7 +86,9 @@ def suite(seeds=(0, 1, 2)) -> list[LabelledSpec]:
 def run_one(spec: LabelledSpec, n_train: int, n_test: int = 1000, aalpy_edsm: bool = False) -> list[dict]:
     from aalpy.learning_algs import run_EDSM, run_RPNI
 
-    from automata import learn_pdfa
+    from automata import build_fpta, learn_pdfa
+    from automata.dfasat import dfasat_dfa
+    from automata.edsm import pdfa_on_dfa
 
     prob = make_problem(spec, n_train, n_test)
     acc, rej = prob.train_accepted, prob.train_rejected
@@ -97,6 +103,10 @@ def run_one(spec: LabelledSpec, n_train: int, n_test: int = 1000, aalpy_edsm: bo
     rows = []
     te = time.perf_counter()
     E = learn_pdfa(acc, "edsm", rejected=rej)
+    ts = time.perf_counter()
+    fpta = build_fpta(acc, rej)
+    sat = dfasat_dfa(fpta)
+    S = pdfa_on_dfa(fpta, sat.delta)
     t0 = time.perf_counter()
     A = learn_pdfa(acc, "alergia-negative", eps=0.05, rejected=rej)
     t1 = time.perf_counter()
@@ -111,7 +121,8 @@ def run_one(spec: LabelledSpec, n_train: int, n_test: int = 1000, aalpy_edsm: bo
         return name, n_states, secs, accepts(model, prob.test_accepted), accepts(model, prob.test_rejected)
 
     learned = [
-        scored("edsm", E.n_states, t0 - te, pdfa_accepts, E),
+        scored("edsm", E.n_states, ts - te, pdfa_accepts, E),
+        scored("dfasat", S.n_states, t0 - ts, pdfa_accepts, S),
         scored("alergia-negative", A.n_states, t1 - t0, pdfa_accepts, A),
         scored("alergia", B.n_states, t2 - t1, pdfa_accepts, B),
         scored("rpni", len(R.states), t3 - t2, dfa_accepts, R),
@@ -126,8 +137,9 @@ def run_one(spec: LabelledSpec, n_train: int, n_test: int = 1000, aalpy_edsm: bo
     for name, states, secs, fa, fr in learned:
         r = rates(fa, fr)
         train_rej_ok = None
-        if name in ("alergia-negative", "edsm"):
-            train_rej_ok = bool((~pdfa_accepts(A if name == "alergia-negative" else E, rej)).all())
+        own = {"alergia-negative": A, "edsm": E, "dfasat": S}
+        if name in own:
+            train_rej_ok = bool((~pdfa_accepts(own[name], rej)).all())
         rows.append(
             {
                 **base,
@@ -136,6 +148,7 @@ def run_one(spec: LabelledSpec, n_train: int, n_test: int = 1000, aalpy_edsm: bo
                 **{k: round(v, 4) for k, v in r.items()},
                 "check": r["accepted_rate"] >= 0.99 and r["rejected_rate"] >= 0.99,
                 "train_rejected_all_zero": train_rej_ok,
+                "exact": sat.exact if name == "dfasat" else None,
                 "seconds": round(secs, 3),
             }
         )

@@ -12,7 +12,7 @@ import typer
 from automata import PDFA, Algo, PDFAError, TraceFileError, TraceFormat, learn_pdfa, read_traces, write_traces
 from automata.atomic import PNG, write_text_atomic
 from automata.draw import collapse_runs
-from automata.learn import NEGATIVE, resolve_eps
+from automata.learn import NEGATIVE, PARAMETERLESS, resolve_eps
 from lfd.cli._util import emit_json, fail, warn
 
 spec_app = typer.Typer(no_args_is_help=True, help="Learn specifications (PDFAs) from label traces.")
@@ -77,7 +77,7 @@ def learn(
         None,
         "--eps",
         help="the learner's parameter: ALERGIA's Hoeffding confidence (smaller merges more; default "
-        "0.05), MDI's alpha (default 2/n) (edsm has none); or auto (alergia, "
+        "0.05), MDI's alpha (default 2/n) (edsm and dfasat have none); or auto (alergia, "
         "mdi): chosen by 5-fold held-out likelihood of these traces",
     ),
     out: Path = typer.Option(..., "--out", help="the learned PDFA (JSON)"),
@@ -114,8 +114,8 @@ def learn(
     eps_value = _eps_or_fail(eps)
     t0 = time.perf_counter()
     try:
-        # the number learned with (what auto chose), reported; edsm has none
-        chosen = eps_value if algo is Algo.edsm else resolve_eps(data, algo, eps_value)
+        # the number learned with (what auto chose), reported; edsm and dfasat have none
+        chosen = eps_value if algo in PARAMETERLESS else resolve_eps(data, algo, eps_value)
         A = learn_pdfa(data, algo=algo, eps=chosen, rejected=negatives)
     except ValueError as e:
         fail(f"{traces}: {e}")

@@ -32,7 +32,7 @@ import numpy as np
 
 from automata import PDFA, Algo, learn_pdfa
 from automata.atomic import write_json_atomic
-from automata.learn import NEGATIVE
+from automata.learn import NEGATIVE, PARAMETERLESS
 from envs import EnvSpec
 from lfd.demos import DemosError
 from lfd.learners.base import Fitted, Learner, setting, validate_fields
@@ -130,7 +130,7 @@ class SynthesisConfig:
         "accepted",
         "accepted: the demonstrations that reached the goal (a run that slid into lava is a rejected "
         "trace, not a specification); all: every demonstration; both: the ones that reached the goal "
-        "as accepted traces and the others as rejected ones (algo alergia-negative or edsm)",
+        "as accepted traces and the others as rejected ones (algo alergia-negative, edsm or dfasat)",
     )
     stutter: float = setting(
         0.0,
@@ -152,7 +152,7 @@ class SynthesisConfig:
             raise ValueError(f"learn_from must be accepted, all or both, got {self.learn_from!r}")
         if (self.learn_from == "both") != (Algo(self.algo) in NEGATIVE) and self.spec == "learned":
             raise ValueError(
-                "learn_from=both needs algo=alergia-negative or edsm, the learners of rejected traces, and "
+                "learn_from=both needs algo=alergia-negative, edsm or dfasat, the learners of rejected traces, and "
                 f"they need learn_from=both (got learn_from={self.learn_from}, algo={Algo(self.algo).value})"
             )
         from synthesis import Objective
@@ -224,7 +224,7 @@ class Synthesis(Learner):
         elif config.spec == "learned" and config.stutter > 0:
             base = learn_stuttered(traces, env.mdp(), config.stutter, algo=config.algo, eps=config.eps)
         elif config.spec == "learned":
-            eps = None if config.algo is Algo.edsm else config.eps  # EDSM has no parameter
+            eps = None if config.algo in PARAMETERLESS else config.eps  # EDSM and DFASAT have none
             base = learn_pdfa(traces, algo=config.algo, eps=eps, rejected=rejected or None)
         else:
             base = None

@@ -105,9 +105,9 @@ def test_rejected_traces_are_not_learned_as_accepted(tmp_path):
     assert r.exit_code == 2 and "labelled rejected" in r.stderr and not (tmp_path / "t.json").exists()
 
 
-@pytest.mark.parametrize("algo", ["alergia-negative", "edsm"])
+@pytest.mark.parametrize("algo", ["alergia-negative", "edsm", "dfasat"])
 def test_learners_of_rejected_traces_learn_from_them(tmp_path, algo):
-    """--algo alergia-negative / edsm use the rejected traces of the file: each gets probability 0."""
+    """--algo alergia-negative / edsm / dfasat use the rejected traces of the file: each gets probability 0."""
     from automata import PDFA, read_labelled_traces
 
     p = tmp_path / "stamina.abbadingo"
@@ -123,13 +123,14 @@ def test_learners_of_rejected_traces_learn_from_them(tmp_path, algo):
     assert [A.prob(t) > 0 for t in traces] == accepted
 
 
-def test_edsm_has_no_eps(tmp_path):
+@pytest.mark.parametrize("algo", ["edsm", "dfasat"])
+def test_parameterless_learners_refuse_eps(tmp_path, algo):
     p = tmp_path / "stamina.abbadingo"
     p.write_text("2 2\n1 1 a\n0 1 b\n")
     r = runner.invoke(
-        app, ["spec", "learn", str(p), "--algo", "edsm", "--eps", "0.1", "--out", str(tmp_path / "s.json")]
+        app, ["spec", "learn", str(p), "--algo", algo, "--eps", "0.1", "--out", str(tmp_path / "s.json")]
     )
-    assert r.exit_code == 2 and "edsm has no parameter" in r.stderr and "Traceback" not in r.output
+    assert r.exit_code == 2 and f"{algo} has no parameter" in r.stderr and "Traceback" not in r.output
     assert not (tmp_path / "s.json").exists()
 
 

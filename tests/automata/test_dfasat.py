@@ -1,0 +1,142 @@
+"""DFASAT (automata.dfasat): the smallest consistent DFA against brute force, identification from a
+complete sample, the guarantee on rejected training traces, and the fallback to EDSM."""
+
+import itertools
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from automata import Algo, build_fpta, learn_pdfa
+from automata.dfasat import SatConfig, dfasat, dfasat_dfa, greedy_clique
+from automata.edsm import edsm, edsm_dfa
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from test_edsm import _target, random_labelled
+
+
+def consistent_dfa_exists(acc, rej, alphabet, n):
+    """Brute force: some DFA of ``n`` states (partial: a missing transition rejects) puts no
+    accepted and rejected trace in one state and keeps every accepted trace on its transitions."""
+    K = len(alphabet)
+    xi = {x: i for i, x in enumerate(alphabet)}
+    acc = [[xi[x] for x in t] for t in acc]
+    rej = [[xi[x] for x in t] for t in rej]
+
+    def end(delta, t):
+        q = 0
+        for x in t:
+            q = delta[q * K + x]
+            if q < 0:
+                return -1
+        return q
+
+    for delta in itertools.product(range(-1, n), repeat=n * K):
+        ends = {end(delta, t) for t in acc}
+        if -1 in ends:
+            continue
+        if not any(end(delta, t) in ends for t in rej):
+            return True
+    return False
+
+
+def small_problem(seed):
+    """Traces of up to 5 symbols over ``a, b`` labelled by a random 3-state DFA."""
+    dfa = _target(seed, n=3, k=2)
+    rng = np.random.default_rng(seed)
+    words = {tuple(rng.choice(dfa.alphabet, size=int(rng.integers(0, 6)))) for _ in range(30)}
+    words = sorted(words)
+    acc = [list(w) for w in words if dfa.accepts(list(w))]
+    rej = [list(w) for w in words if not dfa.accepts(list(w))]
+    return acc, rej
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_it_is_the_smallest_consistent_dfa(seed):
+    """Brute force over every DFA with one state fewer: none is consistent with the traces."""
+    acc, rej = small_problem(seed)
+    if not acc or not rej:
+        pytest.skip("one label only")
+    f = build_fpta(acc, rej)
+    res = dfasat_dfa(f)
+    assert res.exact
+    k = res.delta.shape[0]
+    assert len(greedy_clique(f)) <= k <= len(edsm_dfa(f)[1])
+    if k > 1:
+        assert not consistent_dfa_exists(acc, rej, list(f.alphabet), k - 1)
+    A = dfasat(f)
+    assert np.isfinite(A.log_prob(acc)).all() and np.isneginf(A.log_prob(rej)).all()
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_rejected_training_traces_get_probability_zero(seed):
+    acc, rej = random_labelled(seed)
+    A = learn_pdfa(acc, "dfasat", rejected=rej)
+    assert np.isneginf(A.log_prob(rej)).all()
+    assert np.isfinite(A.log_prob(acc)).all()
+    assert A.n_states <= learn_pdfa(acc, "edsm", rejected=rej).n_states
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_complete_sample_identifies_the_target(seed):
+    """Every string of up to 7 symbols, labelled by a random 5-state DFA: the learned support is
+    the target's language on every string of up to 10 symbols (brute force)."""
+    dfa = _target(seed)
+    words = [list(w) for n in range(8) for w in itertools.product(dfa.alphabet, repeat=n)]
+    acc = [w for w in words if dfa.accepts(w)]
+    rej = [w for w in words if not dfa.accepts(w)]
+    A = learn_pdfa(acc, "dfasat", rejected=rej)
+    test = [list(w) for n in range(11) for w in itertools.product(dfa.alphabet, repeat=n)]
+    assert list(np.isfinite(A.log_prob(test))) == [dfa.accepts(w) for w in test]
+
+
+def test_a_known_target_where_edsm_fails():
+    """The study's 10-state, 4-symbol PDFA target (seed 2) from 1,000 traces of each label: EDSM
+    misses the issue's check (>= 99% of held-out accepted traces accepted and of rejected ones
+    rejected), the smallest consistent DFA meets it, with fewer states."""
+    from labelled import make_problem, pdfa_accepts, rates
+    from study_negatives import suite
+
+    p = make_problem({s.name: s for s in suite()}["pdfa-10x4-s2"], n_train=1000)
+    scores = {}
+    for algo in ("edsm", "dfasat"):
+        A = learn_pdfa(p.train_accepted, algo, rejected=p.train_rejected)
+        scores[algo] = (A.n_states, rates(pdfa_accepts(A, p.test_accepted), pdfa_accepts(A, p.test_rejected)))
+    (ne, re), (ns, rs) = scores["edsm"], scores["dfasat"]
+    assert min(re["accepted_rate"], re["rejected_rate"]) < 0.99, re
+    assert rs["accepted_rate"] >= 0.99 and rs["rejected_rate"] >= 0.99, rs
+    assert ns < ne
+
+
+def test_when_the_budget_runs_out_it_is_edsm(caplog):
+    """One conflict per call is too few for the 10-state target: EDSM's PDFA, and a warning."""
+    from labelled import make_problem
+    from study_negatives import suite
+
+    p = make_problem({s.name: s for s in suite()}["pdfa-10x4-s2"], n_train=1000)
+    f = build_fpta(p.train_accepted, p.train_rejected)
+    with caplog.at_level("WARNING", logger="automata.dfasat"):
+        res = dfasat_dfa(f, SatConfig(conflicts=1))
+    assert not res.exact and "budget" in caplog.text
+    assert np.array_equal(res.delta, edsm_dfa(f)[1])
+    a, b = dfasat(f, config=SatConfig(conflicts=1)), edsm(f)
+    assert np.array_equal(a.delta, b.delta) and np.array_equal(a.P, b.P) and np.array_equal(a.F, b.F)
+
+
+def test_same_data_same_result_and_bad_input():
+    acc, rej = random_labelled(5)
+    a, b = learn_pdfa(acc, "dfasat", rejected=rej), learn_pdfa(acc, "dfasat", rejected=rej)
+    assert np.array_equal(a.delta, b.delta) and np.array_equal(a.P, b.P) and np.array_equal(a.F, b.F)
+    with pytest.raises(ValueError, match="dfasat has no parameter"):
+        learn_pdfa(acc, Algo.dfasat, eps=0.05, rejected=rej)
+    with pytest.raises(ValueError, match=r"SatConfig\.conflicts"):
+        SatConfig(conflicts=0)
+
+
+def test_without_rejected_traces_it_learns_one_state_and_says_so(caplog):
+    with caplog.at_level("WARNING", logger="automata.learn"):
+        A = learn_pdfa([["a", "b"], ["b"], ["a", "a", "b"]], "dfasat")
+    assert A.n_states == 1 and "without rejected traces" in caplog.text

@@ -21,7 +21,8 @@ the first nodes (breadth-first) gets fixed, distinct colours: this removes the c
 permutations from the search, and no DFA with fewer states than the clique exists.
 
 **Counter-example guided, on a growing part of the tree.** Encoding the whole tree costs
-``O(M k^2)`` clauses. So the solver sees only the root paths of a subset of the labelled nodes:
+``O(M k^2)`` clauses (built as Python lists, for a new solver each call: about ``2 m k^2``
+clauses for ``m`` encoded nodes, so memory, not only time, limits ``k``). So the solver sees only the root paths of a subset of the labelled nodes:
 first the ``start`` shallowest accepting and rejecting ones (and the clique), then, each round,
 the ``add`` shallowest of each label that the last DFA got wrong. ``k`` starts at the clique's
 size and grows by one when the solver proves that no DFA of ``k`` states fits the subset (then
@@ -82,12 +83,13 @@ class SatResult:
 
     Attributes:
         delta: ``[k, |Sigma|]``, the successor of each state on each symbol (-1: none); state 0
-            is the initial one, the others in breadth-first order.
+            is the initial one; the others in breadth-first order for the solver's DFA, in
+            EDSM's order (:func:`automata.edsm.edsm_dfa`) for EDSM's.
         exact: True when it is proved the smallest consistent DFA (the solver refuted every
             smaller size above the clique's); False when the budget ran out (EDSM's DFA).
         lower_bound: the clique's size.
         rounds: the counter-example rounds.
-        nodes: the tree nodes the last encoding held.
+        nodes: the tree nodes the last encoding held (0 if the solver was not called).
     """
 
     delta: np.ndarray
@@ -259,10 +261,11 @@ def dfasat_dfa(fpta: FPTA, config: SatConfig | None = None) -> SatResult:
     chosen = np.concatenate([labelled[1][: cfg.start], labelled[2][: cfg.start], [0], clique]).astype(
         np.int64
     )
-    rounds = 0
+    rounds, encoded = 0, 0
     while k < upper:
         rounds += 1
         nodes = _closure(fpta, chosen)
+        encoded = len(nodes)
         ok, delta, accept = _solve(fpta, lab, nodes, clique, k, cfg.conflicts)
         if ok is None:
             log.warning(
@@ -289,7 +292,7 @@ def dfasat_dfa(fpta: FPTA, config: SatConfig | None = None) -> SatResult:
         chosen = np.concatenate([chosen, *add])
     # every k below EDSM's size was refuted: EDSM's DFA is a smallest one
     log.info("dfasat: no DFA has fewer states than EDSM's %d; using it", upper)
-    return SatResult(edsm_delta, True, len(clique), rounds, 0)
+    return SatResult(edsm_delta, True, len(clique), rounds, encoded)
 
 
 def dfasat(fpta: FPTA, alphabet=None, config: SatConfig | None = None) -> PDFA:

@@ -4,7 +4,7 @@ not a timing benchmark; not in run_all).
 Targets, data and score of :mod:`labelled` (random DFAs and PDFAs; STAMINA-style near-miss
 rejected traces; held-out traces never in the training set; accepted-trace rate,
 rejected-trace rate and BCR). For every target and training size ``N`` (traces of each label),
-four learners on the same data, side by side:
+these learners on the same data, side by side:
 
 * ``edsm``: :func:`automata.learn_pdfa` with ``algo="edsm"`` and ``rejected=`` (blue-fringe
   evidence-driven state merging, :mod:`automata.edsm`);

@@ -213,7 +213,11 @@ class Synthesis(Learner):
             rejected = [t for t, ok in zip(demos.labels, demos.accepted) if not ok]
             if not rejected and config.spec == "learned":
                 log.warning(
-                    "none of the %d demonstrations failed: alergia-negative learns ALERGIA's spec", len(demos)
+                    "none of the %d demonstrations failed: %s",
+                    len(demos),
+                    "alergia-negative learns ALERGIA's spec"
+                    if config.algo is Algo.alergia_negative
+                    else f"{config.algo.value} learns one state",
                 )
         if not traces:
             raise DemosError(

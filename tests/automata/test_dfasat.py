@@ -11,11 +11,9 @@ import pytest
 from automata import Algo, build_fpta, learn_pdfa
 from automata.dfasat import SatConfig, dfasat, dfasat_dfa, greedy_clique
 from automata.edsm import edsm, edsm_dfa
+from tests.automata.test_edsm import _target, random_labelled
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from test_edsm import _target, random_labelled
 
 
 def consistent_dfa_exists(acc, rej, alphabet, n):
@@ -54,21 +52,50 @@ def small_problem(seed):
     return acc, rej
 
 
+#: One trace of each label at first, one more per round, a clique of the root alone: the
+#: counter-example rounds, not the first encoding, must find the answer.
+STINGY = SatConfig(start=1, add=1, clique_scan=1)
+
+
+@pytest.mark.parametrize("config", [None, STINGY], ids=["default", "stingy"])
 @pytest.mark.parametrize("seed", range(12))
-def test_it_is_the_smallest_consistent_dfa(seed):
+def test_it_is_the_smallest_consistent_dfa(seed, config):
     """Brute force over every DFA with one state fewer: none is consistent with the traces."""
     acc, rej = small_problem(seed)
     if not acc or not rej:
         pytest.skip("one label only")
     f = build_fpta(acc, rej)
-    res = dfasat_dfa(f)
+    res = dfasat_dfa(f, config)
+    if config is STINGY:
+        assert res.delta.shape[0] == dfasat_dfa(f).delta.shape[0]
     assert res.exact
     k = res.delta.shape[0]
     assert len(greedy_clique(f)) <= k <= len(edsm_dfa(f)[1])
     if k > 1:
         assert not consistent_dfa_exists(acc, rej, list(f.alphabet), k - 1)
-    A = dfasat(f)
+    A = dfasat(f, config=config)
     assert np.isfinite(A.log_prob(acc)).all() and np.isneginf(A.log_prob(rej)).all()
+
+
+def test_the_stingy_search_needs_its_rounds():
+    """With one trace of each label to start, most of the small problems need counter-example
+    rounds (so the test above checks the loop, not just the first encoding)."""
+    rounds = []
+    for seed in range(12):
+        acc, rej = small_problem(seed)
+        if acc and rej:
+            rounds.append(dfasat_dfa(build_fpta(acc, rej), STINGY).rounds)
+    assert sum(r > 1 for r in rounds) >= len(rounds) // 2, rounds
+
+
+def test_when_edsm_is_already_smallest_it_is_edsm():
+    """Accepted ``a``, ``a a``; rejected the empty trace and ``b``: EDSM has two states (the root
+    rejects, ``a`` loops in an accepting one) and the solver refutes one state, so the result is
+    EDSM's DFA, proved the smallest."""
+    f = build_fpta([["a"], ["a", "a"]], [[], ["b"]])
+    res = dfasat_dfa(f, SatConfig(clique_scan=1))
+    assert len(edsm_dfa(f)[1]) == 2 and res.exact and res.rounds == 1 and res.nodes > 0
+    assert np.array_equal(res.delta, edsm_dfa(f)[1])
 
 
 @pytest.mark.parametrize("seed", range(40))

@@ -306,7 +306,8 @@ def learn_pdfa(
         raise ValueError(f"{algo.value} has no parameter; eps={eps!r} is for alergia and mdi")
     if algo in PARAMETERLESS and not rejected:
         log.warning(
-            "%s without rejected traces: every merge is consistent, so it learns one state", algo.value
+            "%s without rejected traces: one state that accepts them all is consistent, so it learns one state",
+            algo.value,
         )
     eps = resolve_eps(traces, algo, eps)
     if algo in NATIVE:

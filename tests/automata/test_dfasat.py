@@ -1,5 +1,6 @@
-"""DFASAT (automata.dfasat): the smallest consistent DFA against brute force, identification from a
-complete sample, the guarantee on rejected training traces, and the fallback to EDSM."""
+"""DFASAT (automata.dfasat): the smallest consistent DFA against brute force, the guarantee on
+rejected training traces, and the fallback to EDSM (identification from a complete sample is in
+tests/automata/test_edsm.py, for both learners)."""
 
 import itertools
 import sys
@@ -105,19 +106,6 @@ def test_rejected_training_traces_get_probability_zero(seed):
     assert np.isneginf(A.log_prob(rej)).all()
     assert np.isfinite(A.log_prob(acc)).all()
     assert A.n_states <= learn_pdfa(acc, "edsm", rejected=rej).n_states
-
-
-@pytest.mark.parametrize("seed", range(4))
-def test_a_complete_sample_identifies_the_target(seed):
-    """Every string of up to 7 symbols, labelled by a random 5-state DFA: the learned support is
-    the target's language on every string of up to 10 symbols (brute force)."""
-    dfa = _target(seed)
-    words = [list(w) for n in range(8) for w in itertools.product(dfa.alphabet, repeat=n)]
-    acc = [w for w in words if dfa.accepts(w)]
-    rej = [w for w in words if not dfa.accepts(w)]
-    A = learn_pdfa(acc, "dfasat", rejected=rej)
-    test = [list(w) for n in range(11) for w in itertools.product(dfa.alphabet, repeat=n)]
-    assert list(np.isfinite(A.log_prob(test))) == [dfa.accepts(w) for w in test]
 
 
 def test_a_known_target_where_edsm_fails():

@@ -126,15 +126,17 @@ def _target(seed, n=5, k=2):
     return random_dfa(n, k, 0.5, np.random.default_rng(seed))
 
 
+@pytest.mark.parametrize("algo", ["edsm", "dfasat"])
 @pytest.mark.parametrize("seed", range(8))
-def test_a_complete_sample_identifies_the_target(seed):
+def test_a_complete_sample_identifies_the_target(seed, algo):
     """Every string of up to 7 symbols, labelled by a random 5-state DFA: the learned PDFA's
-    support is the target's language on every string of up to 10 symbols (brute force)."""
+    support is the target's language on every string of up to 10 symbols (brute force); for EDSM
+    and for the smallest consistent DFA (tests/automata/test_dfasat.py)."""
     dfa = _target(seed)
     words = [list(w) for n in range(8) for w in itertools.product(dfa.alphabet, repeat=n)]
     acc = [w for w in words if dfa.accepts(w)]
     rej = [w for w in words if not dfa.accepts(w)]
-    A = learn_pdfa(acc, "edsm", rejected=rej)
+    A = learn_pdfa(acc, algo, rejected=rej)
     test = [list(w) for n in range(11) for w in itertools.product(dfa.alphabet, repeat=n)]
     assert list(np.isfinite(A.log_prob(test))) == [dfa.accepts(w) for w in test]
 

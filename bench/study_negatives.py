@@ -32,7 +32,7 @@ random actions (:func:`lfd.demos.record_failures`, seeds from 100), replanned on
 DistShift3a; exact P(success), P(lava) and return of the replanned controller
 (:func:`lfd.exact.exact`), for ``synthesis-reach`` (positive-only spec), ``synthesis-reach-smoothed``
 ``synthesis-reach-negatives`` and ``synthesis-reach-edsm`` (the last two with and without their
-smoothing), ``F`` in 0, 10, 50, each ALERGIA learner with ``eps`` chosen by held-out likelihood
+smoothing; the last also with ``algo=dfasat``), ``F`` in 0, 10, 50, each ALERGIA learner with ``eps`` chosen by held-out likelihood
 (``auto``) and fixed at 0.05 (the learners' default) (``--eps auto 0.05``; EDSM has no ``eps``). Writes ``runs/issue19/distshift3a.csv``.
 
 ``--compare`` runs the comparison itself (:func:`compare`): its tiny preset, seeds 0-2, 20
@@ -251,10 +251,11 @@ def gridworld(failures=(0, 10, 50), eps_values=("auto", 0.05), out: Path = OUT) 
                 ("synthesis-reach-negatives", {"smooth": 0.0}),
                 ("synthesis-reach-edsm", {}),
                 ("synthesis-reach-edsm", {"smooth": 0.0}),
+                ("synthesis-reach-edsm", {"algo": "dfasat"}),
             ):
                 if method == "synthesis-reach-edsm" and eps != eps_values[0]:
-                    continue  # EDSM has no eps: its rows are the same for every value
-                name = method + (" smooth=0" if extra else "")
+                    continue  # EDSM and DFASAT have no eps: their rows are the same for every value
+                name = method + {"smooth": " smooth=0", "algo": " algo=dfasat"}.get(next(iter(extra), ""), "")
                 run = Path(d) / f"{f}-{len(rows)}"
                 lfd.train(method, data, seed=0, out=run, eval_episodes=20, eps=eps, **extra)
                 spec = lfd.learners.get(method).learner().spec(run)

@@ -165,11 +165,13 @@ def _solve(fpta: FPTA, lab: np.ndarray, nodes: np.ndarray, clique: list[int], k:
     local[nodes] = np.arange(m)
     cols = np.arange(k)
 
-    def x(v, i):
+    def x(v, i):  # node v has colour i
         return 1 + v * k + i
 
-    ybase = 1 + m * k
-    zbase = ybase + K * k * k
+    def y(s, i, j):  # colour i goes to colour j on symbol s
+        return 1 + m * k + (s * k + i) * k + j
+
+    zbase = 1 + m * k + K * k * k
     live = fpta.count[nodes] > 0  # on an accepted trace: the node has a state
     clauses = x(np.flatnonzero(live)[:, None], cols[None, :]).tolist()
     lv = lab[nodes]
@@ -186,7 +188,7 @@ def _solve(fpta: FPTA, lab: np.ndarray, nodes: np.ndarray, clique: list[int], k:
         [
             -x(par[:, None], ci[None, :]).ravel(),
             -x(child[:, None], cj[None, :]).ravel(),
-            (ybase + (a[:, None] * k + ci[None, :]) * k + cj[None, :]).ravel(),
+            y(a[:, None], ci[None, :], cj[None, :]).ravel(),
         ],
         1,
     ).tolist()
@@ -196,16 +198,16 @@ def _solve(fpta: FPTA, lab: np.ndarray, nodes: np.ndarray, clique: list[int], k:
     clauses += np.stack(
         [
             -x(par[opt][:, None], ci[None, :]).ravel(),
-            -(ybase + (a[opt][:, None] * k + ci[None, :]) * k + cj[None, :]).ravel(),
+            -y(a[opt][:, None], ci[None, :], cj[None, :]).ravel(),
             x(child[opt][:, None], cj[None, :]).ravel(),
         ],
         1,
     ).tolist()
     h, j = np.triu_indices(k, 1)
-    ai = (np.arange(K)[:, None] * k + cols[None, :]).ravel()  # every (symbol, colour)
-    clauses += np.stack(
-        [-(ybase + ai[:, None] * k + h[None, :]).ravel(), -(ybase + ai[:, None] * k + j[None, :]).ravel()], 1
-    ).tolist()
+    s, i = (
+        g.ravel()[:, None] for g in np.meshgrid(np.arange(K), cols, indexing="ij")
+    )  # every (symbol, colour)
+    clauses += np.stack([-y(s, i, h[None, :]).ravel(), -y(s, i, j[None, :]).ravel()], 1).tolist()
     clauses += [[int(x(local[c], i))] for i, c in enumerate(clique)]
     with Solver(name="cadical153", bootstrap_with=clauses) as solver:
         solver.conf_budget(budget)

@@ -1,5 +1,5 @@
-"""DFASAT (automata.dfasat): the smallest consistent DFA against brute force, the guarantee on
-rejected training traces, and the fallback to EDSM (identification from a complete sample is in
+"""DFASAT (automata.dfasat): the smallest consistent DFA against brute force, and the fallback to
+EDSM (identification from a complete sample and the guarantee on rejected training traces are in
 tests/automata/test_edsm.py, for both learners)."""
 
 import itertools
@@ -100,11 +100,11 @@ def test_when_edsm_is_already_smallest_it_is_edsm():
 
 
 @pytest.mark.parametrize("seed", range(40))
-def test_rejected_training_traces_get_probability_zero(seed):
+def test_never_more_states_than_edsm(seed):
+    """EDSM's DFA bounds the search, so the PDFA is never larger (its guarantee on the rejected
+    training traces is tested with EDSM's, in tests/automata/test_edsm.py)."""
     acc, rej = random_labelled(seed)
     A = learn_pdfa(acc, "dfasat", rejected=rej)
-    assert np.isneginf(A.log_prob(rej)).all()
-    assert np.isfinite(A.log_prob(acc)).all()
     assert A.n_states <= learn_pdfa(acc, "edsm", rejected=rej).n_states
 
 

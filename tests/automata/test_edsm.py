@@ -112,10 +112,11 @@ def test_kernel_is_the_reference(seed):
     assert got == ref_delta
 
 
+@pytest.mark.parametrize("algo", ["edsm", "dfasat"])
 @pytest.mark.parametrize("seed", range(40))
-def test_rejected_training_traces_get_probability_zero(seed):
+def test_rejected_training_traces_get_probability_zero(seed, algo):
     acc, rej = random_labelled(seed)
-    A = learn_pdfa(acc, "edsm", rejected=rej)
+    A = learn_pdfa(acc, algo, rejected=rej)
     assert np.isneginf(A.log_prob(rej)).all()
     assert np.isfinite(A.log_prob(acc)).all()
 

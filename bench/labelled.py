@@ -35,6 +35,20 @@ one whatever the training size.
 **The score** (:func:`rates`): the accepted-trace rate (the held-out accepted traces the
 model accepts), the rejected-trace rate (the held-out rejected ones it rejects) and their
 mean, the balanced classification rate (BCR), STAMINA's score.
+
+**What the data show** (:func:`ceiling`): the score of a learner that found the target's states
+exactly and took from the training traces everything else, as the learners here do: the
+target restricted to the transitions the training traces take and to the states where accepted
+training traces end. With only the transitions that *accepted* traces take (``support``), it is
+the PDFA that ``edsm`` and ``dfasat`` build (:func:`automata.edsm.pdfa_on_dfa`) on the target's
+own DFA; with those of rejected traces as well, up to where they leave the prefixes of the
+target's language (``any_trace``), more. Both reject every held-out rejected trace (they accept
+part of the target's language); what they miss of the held-out accepted traces are those that
+need a transition or a final state no training trace showed. Where ``support`` is below 99%, a
+learner here that finds the target's states exactly misses the check (the support of its PDFA
+comes from the accepted traces); where ``any_trace`` is, so does any learner that finds them and
+draws its support from the training traces. A learner that finds other states may do better or
+worse.
 """
 
 from __future__ import annotations
@@ -233,6 +247,42 @@ def rates(accepts_accepted: np.ndarray, accepts_rejected: np.ndarray) -> dict:
     a = float(np.mean(accepts_accepted))
     r = float(np.mean(~np.asarray(accepts_rejected, dtype=bool)))
     return {"accepted_rate": a, "rejected_rate": r, "bcr": (a + r) / 2}
+
+
+def ceiling(prob: Problem) -> dict:
+    """The held-out accepted-trace rate of the target restricted to what the training traces show
+    (module docstring, "What the data show"): ``{"support": ..., "any_trace": ...}``."""
+    T = prob.target
+    index = {a: i for i, a in enumerate(T.alphabet)}
+    delta = np.where(T.P > 0, T.delta, -1)
+    shown = {"support": np.zeros(delta.shape, dtype=bool), "any_trace": np.zeros(delta.shape, dtype=bool)}
+    final = np.zeros(len(delta), dtype=bool)
+    for traces, accepted in ((prob.train_accepted, True), (prob.train_rejected, False)):
+        for t in traces:
+            q = T.q0
+            for x in t:
+                a = index.get(x, -1)
+                if a < 0 or delta[q, a] < 0:
+                    break  # it left the target's language: nothing further is shown
+                shown["any_trace"][q, a] = True
+                shown["support"][q, a] |= accepted
+                q = delta[q, a]
+            else:
+                final[q] |= accepted and T.F[q] > 0
+    out = {}
+    for name, on in shown.items():
+        ok = 0
+        for t in prob.test_accepted:
+            q = T.q0
+            for x in t:
+                a = index[x]
+                if not on[q, a]:
+                    break
+                q = delta[q, a]
+            else:
+                ok += bool(final[q])
+        out[name] = ok / max(len(prob.test_accepted), 1)
+    return out
 
 
 def pdfa_accepts(model: PDFA, traces: list[list[str]]) -> np.ndarray:

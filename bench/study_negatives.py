@@ -21,7 +21,11 @@ these learners on the same data, side by side:
 
 The issue's check: with ``N >= 1000``, the learned spec accepts at least 99% of the held-out
 accepted traces and rejects at least 99% of the held-out rejected ones. Each row says whether it
-holds (``check``). Seconds are wall time of the learning call alone.
+holds (``check``), and what the training traces show of the target (:func:`labelled.ceiling`:
+``ceiling_support`` and ``ceiling_any_trace``, the accepted-trace rate of the target restricted to
+the transitions and final states the training traces show; below 0.99, a learner that finds the
+target's states cannot meet the check from these traces). The summary counts the targets meeting
+the check among those where ``ceiling_support >= 0.99``. Seconds are wall time of the learning call alone.
 
 Writes ``runs/issue19/study_negatives.csv`` and ``.json``; prints the table. Run:
 ``.venv/bin/python bench/study_negatives.py`` (``--n-train 1000 --seeds 0`` for a quick look).
@@ -56,7 +60,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from labelled import LabelledSpec, dfa_accepts, make_problem, pdfa_accepts, rates, rpni_data
+from labelled import LabelledSpec, ceiling, dfa_accepts, make_problem, pdfa_accepts, rates, rpni_data
 
 OUT = Path("runs/issue19")
 LEARNERS = ("edsm", "dfasat", "alergia-negative", "rpni", "aalpy-edsm", "alergia")
@@ -92,6 +96,7 @@ def run_one(spec: LabelledSpec, n_train: int, n_test: int = 1000, aalpy_edsm: bo
 
     prob = make_problem(spec, n_train, n_test)
     acc, rej = prob.train_accepted, prob.train_rejected
+    shown = ceiling(prob)
     base = {
         "target": spec.name,
         "kind": spec.kind,
@@ -99,6 +104,8 @@ def run_one(spec: LabelledSpec, n_train: int, n_test: int = 1000, aalpy_edsm: bo
         "symbols": spec.n_symbols,
         "n_train": n_train,
         "mean_length": round(prob.mean_length, 2),
+        "ceiling_support": round(shown["support"], 4),
+        "ceiling_any_trace": round(shown["any_trace"], 4),
     }
     rows = []
     te = time.perf_counter()
@@ -164,7 +171,8 @@ def main(n_trains=(1000, 10_000), seeds=(0, 1, 2), aalpy_edsm: bool = False, out
                 print(
                     f"{r['target']:>16} N={n_train:>6} len {r['mean_length']:6.1f} {r['learner']:>16}: "
                     f"accepted {r['accepted_rate']:.3f} rejected {r['rejected_rate']:.3f} "
-                    f"BCR {r['bcr']:.3f} ({r['learned_states']} states, {r['seconds']:.2f} s)"
+                    f"BCR {r['bcr']:.3f} ({r['learned_states']} states, {r['seconds']:.2f} s; "
+                    f"traces show {r['ceiling_support']:.3f} / {r['ceiling_any_trace']:.3f})"
                     + ("  check" if r["check"] else ""),
                     flush=True,
                 )
@@ -182,17 +190,24 @@ def main(n_trains=(1000, 10_000), seeds=(0, 1, 2), aalpy_edsm: bool = False, out
             summary[f"{learner}@{n_train}"] = {
                 "targets": len(sel),
                 "check_met": sum(r["check"] for r in sel),
+                # the targets whose training traces show enough for the check (labelled.ceiling)
+                "attainable": sum(r["ceiling_support"] >= 0.99 for r in sel),
+                "check_met_where_attainable": sum(r["check"] and r["ceiling_support"] >= 0.99 for r in sel),
                 "mean_bcr": round(sum(r["bcr"] for r in sel) / len(sel), 4),
                 "seconds": round(sum(r["seconds"] for r in sel), 2),
             }
     (out / "study_negatives.json").write_text(json.dumps({"rows": rows, "summary": summary}, indent=1) + "\n")
     print()
-    print("| learner | N per label | targets meeting the check (>= 99% / >= 99%) | mean BCR | total s |")
-    print("|---|---|---|---|---|")
+    print(
+        "| learner | N per label | targets meeting the check (>= 99% / >= 99%) | of those whose traces "
+        "show enough (ceiling >= 99%) | mean BCR | total s |"
+    )
+    print("|---|---|---|---|---|---|")
     for key, s in summary.items():
         learner, n = key.split("@")
         print(
-            f"| {learner} | {int(n):,} | {s['check_met']} of {s['targets']} | {s['mean_bcr']:.3f} | {s['seconds']} |"
+            f"| {learner} | {int(n):,} | {s['check_met']} of {s['targets']} | "
+            f"{s['check_met_where_attainable']} of {s['attainable']} | {s['mean_bcr']:.3f} | {s['seconds']} |"
         )
     print()
     print(shape_table(rows))
@@ -206,11 +221,22 @@ def shape_table(rows: list[dict]) -> str:
     learners = [x for x in LEARNERS if any(r["learner"] == x for r in rows)]
     keys = list(dict.fromkeys((r["kind"], r["states"], r["symbols"], r["n_train"]) for r in rows))
     head = (
-        "| target | N per label | " + " | ".join(f"{x}: accepted / rejected (check)" for x in learners) + " |"
+        "| target | N per label | what the traces show: support / any trace (>= 99%) | "
+        + " | ".join(f"{x}: accepted / rejected (check)" for x in learners)
+        + " |"
     )
-    lines = [head, "|" + "---|" * (2 + len(learners))]
+    lines = [head, "|" + "---|" * (3 + len(learners))]
     for kind, n, k, N in keys:
-        cells = []
+        per_target = {
+            r["target"]: r
+            for r in rows
+            if (r["kind"], r["states"], r["symbols"], r["n_train"]) == (kind, n, k, N)
+        }.values()
+        cs = [r["ceiling_support"] for r in per_target]
+        ca = [r["ceiling_any_trace"] for r in per_target]
+        cells = [
+            f"{sum(cs) / len(cs):.3f} / {sum(ca) / len(ca):.3f} ({sum(c >= 0.99 for c in cs)}/{len(cs)})"
+        ]
         for x in learners:
             sel = [
                 r

@@ -284,3 +284,52 @@ def test_known_target_held_out_rates():
 
     R = run_RPNI(rpni_data(p.train_accepted, p.train_rejected), "dfa", print_info=False)
     assert dfa_accepts(R, p.train_accepted).all() and not dfa_accepts(R, p.train_rejected).any()
+
+
+def test_ceiling_by_hand():
+    """What the training traces show (labelled.ceiling) on a two-state target, ``a* b`` with the
+    empty trace too: an accepted ``b`` shows one transition and one final state; a rejected ``a``
+    shows the ``a`` loop as well, and a rejected ``b a`` nothing more than ``b`` (it leaves the
+    language at its ``a``). The empty trace ends in a final state no training trace ended in."""
+    from labelled import LabelledSpec, Problem, ceiling
+
+    from automata import PDFA
+
+    target = PDFA(
+        ("a", "b"), np.array([[0, 1], [-1, -1]]), np.array([[0.4, 0.4], [0, 0]]), np.array([0.2, 1.0]), 0
+    )
+    spec = LabelledSpec("hand", "pdfa", 2, 2, 0.5, seed=0)
+    test = [["b"], ["a", "b"], ["a", "a", "b"], []]
+    p = Problem(spec, target, [["b"]], [["b", "a"]], test, [])
+    assert ceiling(p) == {"support": 0.25, "any_trace": 0.25}
+    p = Problem(spec, target, [["b"]], [["b", "a"], ["a"]], test, [])
+    assert ceiling(p) == {"support": 0.25, "any_trace": 0.75}
+    p = Problem(spec, target, [["b"], []], [["a"]], test, [])
+    assert ceiling(p) == {"support": 0.5, "any_trace": 1.0}
+
+
+def test_ceiling_support_is_edsm_pdfa_on_the_target():
+    """The ``support`` ceiling is the held-out accepted-trace rate of the PDFA that edsm and
+    dfasat build (automata.edsm.pdfa_on_dfa) on the target's own DFA, from the prefix tree of the
+    training traces: an independent construction. That PDFA rejects every held-out rejected
+    trace, and the ``any_trace`` ceiling is at least the ``support`` one."""
+    from labelled import LabelledSpec, ceiling, make_problem, pdfa_accepts
+
+    from automata.edsm import pdfa_on_dfa
+
+    seen = []
+    for seed, (kind, n, k) in enumerate([("dfa", 8, 3), ("pdfa", 12, 4), ("pdfa", 20, 5)]):
+        p = make_problem(LabelledSpec("t", kind, n, k, 0.4, seed=seed), n_train=60, n_test=300, capacity=300)
+        T = p.target
+        f = build_fpta(p.train_accepted, p.train_rejected)
+        order = [T.q0] + [q for q in range(T.n_states) if q != T.q0]  # pdfa_on_dfa starts in state 0
+        perm = np.full(T.n_states + 1, -1)
+        perm[order] = np.arange(T.n_states)
+        delta = perm[np.where(T.P > 0, T.delta, -1)[order]][:, [T.alphabet.index(a) for a in f.alphabet]]
+        model = pdfa_on_dfa(f, delta)
+        c = ceiling(p)
+        assert c["support"] == pytest.approx(pdfa_accepts(model, p.test_accepted).mean())
+        assert not pdfa_accepts(model, p.test_rejected).any()
+        assert c["support"] <= c["any_trace"] <= 1
+        seen.append(c["support"])
+    assert min(seen) < 1  # so that the comparison above is not only of ones

@@ -44,11 +44,12 @@ the PDFA that ``edsm`` and ``dfasat`` build (:func:`automata.edsm.pdfa_on_dfa`) 
 own DFA; with those of rejected traces as well, up to where they leave the prefixes of the
 target's language (``any_trace``), more. Both reject every held-out rejected trace (they accept
 part of the target's language); what they miss of the held-out accepted traces are those that
-need a transition or a final state no training trace showed. Where ``support`` is below 99%, a
-learner here that finds the target's states exactly misses the check (the support of its PDFA
-comes from the accepted traces); where ``any_trace`` is, so does any learner that finds them and
-draws its support from the training traces. A learner that finds other states may do better or
-worse.
+need a transition or a final state no accepted training trace showed (for ``any_trace``: a
+transition no training trace took). Where ``support`` is below 99%, ``edsm`` and ``dfasat`` miss
+the check even if they find the target's states exactly (the support of their PDFA comes from
+the accepted traces); where ``any_trace`` is, so does any learner that finds them and keeps only
+the transitions the training traces take and the stops accepted ones make. A learner that finds
+other states, or guesses beyond the data, may do better or worse.
 """
 
 from __future__ import annotations

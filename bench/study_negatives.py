@@ -23,9 +23,9 @@ The issue's check: with ``N >= 1000``, the learned spec accepts at least 99% of 
 accepted traces and rejects at least 99% of the held-out rejected ones. Each row says whether it
 holds (``check``), and what the training traces show of the target (:func:`labelled.ceiling`:
 ``ceiling_support`` and ``ceiling_any_trace``, the accepted-trace rate of the target restricted to
-the transitions and final states the training traces show; below 0.99, a learner that finds the
-target's states cannot meet the check from these traces). The summary counts the targets meeting
-the check among those where ``ceiling_support >= 0.99``. Seconds are wall time of the learning call alone.
+the transitions and final states the training traces show; below 0.99, ``edsm`` and ``dfasat``
+miss the check even if they find the target's states exactly). The summary counts the targets
+the traces cover (``covered``: ``ceiling_support >= 0.99``) and those of them meeting the check. Seconds are wall time of the learning call alone.
 
 Writes ``runs/issue19/study_negatives.csv`` and ``.json``; prints the table. Run:
 ``.venv/bin/python bench/study_negatives.py`` (``--n-train 1000 --seeds 0`` for a quick look).
@@ -190,9 +190,9 @@ def main(n_trains=(1000, 10_000), seeds=(0, 1, 2), aalpy_edsm: bool = False, out
             summary[f"{learner}@{n_train}"] = {
                 "targets": len(sel),
                 "check_met": sum(r["check"] for r in sel),
-                # the targets whose training traces show enough for the check (labelled.ceiling)
-                "attainable": sum(r["ceiling_support"] >= 0.99 for r in sel),
-                "check_met_where_attainable": sum(r["check"] and r["ceiling_support"] >= 0.99 for r in sel),
+                # the targets the training traces cover well enough for the check (labelled.ceiling)
+                "covered": sum(r["ceiling_support"] >= 0.99 for r in sel),
+                "check_met_where_covered": sum(r["check"] and r["ceiling_support"] >= 0.99 for r in sel),
                 "mean_bcr": round(sum(r["bcr"] for r in sel) / len(sel), 4),
                 "seconds": round(sum(r["seconds"] for r in sel), 2),
             }
@@ -200,14 +200,14 @@ def main(n_trains=(1000, 10_000), seeds=(0, 1, 2), aalpy_edsm: bool = False, out
     print()
     print(
         "| learner | N per label | targets meeting the check (>= 99% / >= 99%) | of those whose traces "
-        "show enough (ceiling >= 99%) | mean BCR | total s |"
+        "cover enough (support ceiling >= 99%) | mean BCR | total s |"
     )
     print("|---|---|---|---|---|---|")
     for key, s in summary.items():
         learner, n = key.split("@")
         print(
             f"| {learner} | {int(n):,} | {s['check_met']} of {s['targets']} | "
-            f"{s['check_met_where_attainable']} of {s['attainable']} | {s['mean_bcr']:.3f} | {s['seconds']} |"
+            f"{s['check_met_where_covered']} of {s['covered']} | {s['mean_bcr']:.3f} | {s['seconds']} |"
         )
     print()
     print(shape_table(rows))

@@ -295,17 +295,18 @@ def test_ceiling_by_hand():
 
     from automata import PDFA
 
-    target = PDFA(
-        ("a", "b"), np.array([[0, 1], [-1, -1]]), np.array([[0.4, 0.4], [0, 0]]), np.array([0.2, 1.0]), 0
-    )
+    ab = ("a", "b")
+    start0 = PDFA(ab, np.array([[0, 1], [-1, -1]]), np.array([[0.4, 0.4], [0, 0]]), np.array([0.2, 1.0]), 0)
+    start1 = PDFA(ab, np.array([[-1, -1], [1, 0]]), np.array([[0, 0], [0.4, 0.4]]), np.array([1.0, 0.2]), 1)
     spec = LabelledSpec("hand", "pdfa", 2, 2, 0.5, seed=0)
     test = [["b"], ["a", "b"], ["a", "a", "b"], []]
-    p = Problem(spec, target, [["b"]], [["b", "a"]], test, [])
-    assert ceiling(p) == {"support": 0.25, "any_trace": 0.25}
-    p = Problem(spec, target, [["b"]], [["b", "a"], ["a"]], test, [])
-    assert ceiling(p) == {"support": 0.25, "any_trace": 0.75}
-    p = Problem(spec, target, [["b"], []], [["a"]], test, [])
-    assert ceiling(p) == {"support": 0.5, "any_trace": 1.0}
+    for target in (start0, start1):  # the same target, its initial state numbered 0 or 1
+        p = Problem(spec, target, [["b"]], [["b", "a"]], test, [])
+        assert ceiling(p) == {"support": 0.25, "any_trace": 0.25}
+        p = Problem(spec, target, [["b"]], [["b", "a"], ["a"]], test, [])
+        assert ceiling(p) == {"support": 0.25, "any_trace": 0.75}
+        p = Problem(spec, target, [["b"], []], [["a"]], test, [])
+        assert ceiling(p) == {"support": 0.5, "any_trace": 1.0}
 
 
 def test_ceiling_support_is_edsm_pdfa_on_the_target():

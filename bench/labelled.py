@@ -255,7 +255,7 @@ def ceiling(prob: Problem) -> dict:
     (module docstring, "What the data show"): ``{"support": ..., "any_trace": ...}``."""
     T = prob.target
     index = {a: i for i, a in enumerate(T.alphabet)}
-    delta = np.where(T.P > 0, T.delta, -1)
+    delta = T.delta  # -1 where P = 0 (PDFA.__post_init__)
     shown = {"support": np.zeros(delta.shape, dtype=bool), "any_trace": np.zeros(delta.shape, dtype=bool)}
     final = np.zeros(len(delta), dtype=bool)
     for traces, accepted in ((prob.train_accepted, True), (prob.train_rejected, False)):
@@ -269,7 +269,7 @@ def ceiling(prob: Problem) -> dict:
                 shown["support"][q, a] |= accepted
                 q = delta[q, a]
             else:
-                final[q] |= accepted and T.F[q] > 0
+                final[q] |= accepted  # an accepted trace ends where the target can stop
     out = {}
     for name, on in shown.items():
         ok = 0

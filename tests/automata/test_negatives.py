@@ -326,7 +326,7 @@ def test_ceiling_support_is_edsm_pdfa_on_the_target():
         order = [T.q0] + [q for q in range(T.n_states) if q != T.q0]  # pdfa_on_dfa starts in state 0
         perm = np.full(T.n_states + 1, -1)
         perm[order] = np.arange(T.n_states)
-        delta = perm[np.where(T.P > 0, T.delta, -1)[order]][:, [T.alphabet.index(a) for a in f.alphabet]]
+        delta = perm[T.delta[order]][:, [T.alphabet.index(a) for a in f.alphabet]]
         model = pdfa_on_dfa(f, delta)
         c = ceiling(p)
         assert c["support"] == pytest.approx(pdfa_accepts(model, p.test_accepted).mean())

@@ -21,13 +21,22 @@ the first nodes (breadth-first) gets fixed, distinct colours: this removes the c
 permutations from the search, and no DFA with fewer states than the clique exists.
 
 **Counter-example guided, on a growing part of the tree.** Encoding the whole tree costs
-``O(M k^2)`` clauses (built as Python lists, for a new solver each call: about ``2 m k^2``
-clauses for ``m`` encoded nodes, so memory, not only time, limits ``k``). So the solver sees only the root paths of a subset of the labelled nodes:
+``O(M k^2)`` clauses (built as Python lists: about ``2 m k^2`` clauses for ``m`` encoded nodes,
+so memory, not only time, limits ``k``). So the solver sees only the root paths of a subset of
+the labelled nodes:
 first the ``start`` shallowest accepting and rejecting ones (and the clique), then, each round,
 the ``add`` shallowest of each label that the last DFA got wrong. ``k`` starts at the clique's
 size and grows by one when the solver proves that no DFA of ``k`` states fits the subset (then
 none fits all the traces). When the DFA found is consistent with *every* trace, it is the
-smallest: a DFA consistent with all the traces is consistent with the subset.
+smallest: a DFA consistent with all the traces is consistent with the subset. The rounds at one
+``k`` share one incremental solver: each round adds the new nodes' clauses, and the solver keeps
+its learned clauses and its last assignment (a new ``k`` gets a new solver). On the 27 targets
+of ``bench/study_negatives.py`` this took 70.7 s in all at 1,000 traces per label and 220 s at
+10,000, against 96.3 s and 343 s with a new solver per round (``SatConfig(incremental=False)``;
+``make bench BENCH=dfasat``, the two side by side). Both gave DFAs of the same sizes, except on
+one target at 1,000, where the incremental solver proved 16 states the smallest and a new solver
+per round ran out of conflicts at 16. :func:`consistent_dfa` asks the solver alone for a DFA of
+a given size.
 
 **Its bounds.** Each call of the solver may use ``conflicts`` conflicts (deterministic, unlike a
 time limit). If one call exhausts them, the result is EDSM's DFA, with a warning: going on with
@@ -63,14 +72,19 @@ class SatConfig:
         add: per round, how many of the nodes of each label that the last DFA got wrong join it.
         conflicts: the solver's conflict budget per call; beyond it, EDSM's DFA.
         clique_scan: the first (breadth-first) tree nodes the greedy clique is drawn from.
+        incremental: the rounds at one size share one solver (module docstring); False gives
+            each round a new solver, as before (kept for ``bench/bench_negatives.py``).
     """
 
     start: int = 100
     add: int = 100
     conflicts: int = 20_000
     clique_scan: int = 300
+    incremental: bool = True
 
     def __post_init__(self) -> None:
+        if not isinstance(self.incremental, bool):
+            raise ValueError(f"SatConfig.incremental must be a bool, got {self.incremental!r}")
         for name in ("start", "add", "conflicts", "clique_scan"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
@@ -151,78 +165,103 @@ def _closure(fpta: FPTA, nodes: np.ndarray) -> np.ndarray:
     return np.flatnonzero(keep)
 
 
-def _solve(fpta: FPTA, lab: np.ndarray, nodes: np.ndarray, clique: list[int], k: int, budget: int):
-    """One SAT call: a ``k``-state DFA consistent with the tree restricted to ``nodes`` (sorted,
-    closed under parents, with the root). Returns ``(status, delta, accept)``: ``status`` True (a
-    model: ``delta`` ``[k', K]`` and ``accept`` ``[k']``, canonical as in :func:`_canonical`),
-    False (proved impossible) or None (the budget ran out); without a model, ``delta`` and
-    ``accept`` are None."""
-    from pysat.solvers import Solver
+class _Encoding:
+    """One solver for ``k`` colours, to which tree nodes are added round by round (incremental:
+    the solver keeps what it learned, and its last assignment as its first guess, across the
+    counter-example rounds). Variables are numbered by global tree node, so a node's clauses do
+    not depend on which nodes came before it."""
 
-    K = max(len(fpta.alphabet), 1)
-    m = len(nodes)
-    local = np.full(fpta.n_nodes, -1, dtype=np.int64)
-    local[nodes] = np.arange(m)
-    cols = np.arange(k)
+    def __init__(self, fpta: FPTA, lab: np.ndarray, clique: list[int], k: int):
+        from pysat.solvers import Solver
 
-    def x(v, i):  # node v has colour i
-        return 1 + v * k + i
+        self.fpta, self.lab, self.k = fpta, lab, k
+        self.M, self.K = fpta.n_nodes, max(len(fpta.alphabet), 1)
+        self.live = fpta.count > 0  # on an accepted trace: the node has a state
+        self.encoded = np.zeros(self.M, dtype=bool)
+        self.solver = Solver(name="cadical153")
+        cols = np.arange(k)
+        h, j = np.triu_indices(k, 1)
+        s, i = (
+            g.ravel()[:, None] for g in np.meshgrid(np.arange(self.K), cols, indexing="ij")
+        )  # every (symbol, colour): at most one successor
+        self.solver.append_formula(
+            np.stack([-self._y(s, i, h[None, :]).ravel(), -self._y(s, i, j[None, :]).ravel()], 1).tolist()
+        )
+        self.solver.append_formula([[int(self._x(c, i))] for i, c in enumerate(clique)])
 
-    def y(s, i, j):  # colour i goes to colour j on symbol s
-        return 1 + m * k + (s * k + i) * k + j
+    def _x(self, v, i):  # node v has colour i
+        return 1 + v * self.k + i
 
-    zbase = 1 + m * k + K * k * k
-    live = fpta.count[nodes] > 0  # on an accepted trace: the node has a state
-    clauses = x(np.flatnonzero(live)[:, None], cols[None, :]).tolist()
-    lv = lab[nodes]
-    for label, sign in ((1, 1), (2, -1)):
-        v = np.flatnonzero(lv == label)
-        xi = x(v[:, None], cols[None, :]).ravel()
-        zi = np.broadcast_to(zbase + cols[None, :], (len(v), k)).ravel()
-        clauses += np.stack([-xi, sign * zi], 1).tolist()
-    child = np.arange(1, m)
-    par = local[fpta.parent[nodes[1:]]]
-    a = fpta.sym[nodes[1:]]
-    ci, cj = (g.ravel() for g in np.meshgrid(cols, cols, indexing="ij"))
-    clauses += np.stack(
-        [
-            -x(par[:, None], ci[None, :]).ravel(),
-            -x(child[:, None], cj[None, :]).ravel(),
-            y(a[:, None], ci[None, :], cj[None, :]).ravel(),
-        ],
-        1,
-    ).tolist()
-    # A node only rejected traces reach may have no state (a missing transition rejects), but a
-    # transition its parent's state has must take it: x[p, i] and y[a, i, j] -> x[v, j].
-    opt = np.flatnonzero(~live[1:])
-    clauses += np.stack(
-        [
-            -x(par[opt][:, None], ci[None, :]).ravel(),
-            -y(a[opt][:, None], ci[None, :], cj[None, :]).ravel(),
-            x(child[opt][:, None], cj[None, :]).ravel(),
-        ],
-        1,
-    ).tolist()
-    h, j = np.triu_indices(k, 1)
-    s, i = (
-        g.ravel()[:, None] for g in np.meshgrid(np.arange(K), cols, indexing="ij")
-    )  # every (symbol, colour)
-    clauses += np.stack([-y(s, i, h[None, :]).ravel(), -y(s, i, j[None, :]).ravel()], 1).tolist()
-    clauses += [[int(x(local[c], i))] for i, c in enumerate(clique)]
-    with Solver(name="cadical153", bootstrap_with=clauses) as solver:
-        solver.conf_budget(budget)
-        ok = solver.solve_limited()
+    def _y(self, s, i, j):  # colour i goes to colour j on symbol s
+        return 1 + self.M * self.k + (s * self.k + i) * self.k + j
+
+    def _z(self, i):  # colour i accepts
+        return 1 + self.M * self.k + self.K * self.k * self.k + i
+
+    @property
+    def n_encoded(self) -> int:
+        return int(self.encoded.sum())
+
+    def add(self, nodes: np.ndarray) -> None:
+        """Encode ``nodes`` (closed under parents, with the root); those already in are skipped."""
+        new = nodes[~self.encoded[nodes]]
+        self.encoded[new] = True
+        x, y, k = self._x, self._y, self.k
+        cols = np.arange(k)
+        clauses = x(new[self.live[new]][:, None], cols[None, :]).tolist()
+        for label, sign in ((1, 1), (2, -1)):
+            v = new[self.lab[new] == label]
+            zi = np.broadcast_to(self._z(cols)[None, :], (len(v), k)).ravel()
+            clauses += np.stack([-x(v[:, None], cols[None, :]).ravel(), sign * zi], 1).tolist()
+        child = new[new > 0]
+        par, a = self.fpta.parent[child], self.fpta.sym[child]
+        ci, cj = (g.ravel() for g in np.meshgrid(cols, cols, indexing="ij"))
+        clauses += np.stack(
+            [
+                -x(par[:, None], ci[None, :]).ravel(),
+                -x(child[:, None], cj[None, :]).ravel(),
+                y(a[:, None], ci[None, :], cj[None, :]).ravel(),
+            ],
+            1,
+        ).tolist()
+        # A node only rejected traces reach may have no state (a missing transition rejects),
+        # but a transition its parent's state has must take it: x[p, i] and y[a, i, j] -> x[v, j].
+        opt = ~self.live[child]
+        clauses += np.stack(
+            [
+                -x(par[opt][:, None], ci[None, :]).ravel(),
+                -y(a[opt][:, None], ci[None, :], cj[None, :]).ravel(),
+                x(child[opt][:, None], cj[None, :]).ravel(),
+            ],
+            1,
+        ).tolist()
+        self.solver.append_formula(clauses)
+
+    def solve(self, budget: int):
+        """One call: a ``k``-state DFA consistent with the encoded nodes. Returns ``(status, delta,
+        accept)``: ``status`` True (a model: ``delta`` ``[k', K]`` and ``accept`` ``[k']``,
+        canonical as in :func:`_canonical`), False (proved impossible) or None (the budget of
+        ``budget`` conflicts ran out); without a model, ``delta`` and ``accept`` are None."""
+        self.solver.conf_budget(budget)
+        ok = self.solver.solve_limited()
         if not ok:
             return ok, None, None
-        model = np.asarray(solver.get_model()[: m * k]) > 0
-    model = model.reshape(m, k)
-    colour = np.where(model.any(axis=1), model.argmax(axis=1), -1)  # -1: no state
-    delta = np.full((k, K), -1, dtype=np.int64)
-    on = (colour[par] >= 0) & (colour[child] >= 0)
-    delta[colour[par][on], a[on]] = colour[child][on]
-    accept = np.zeros(k, dtype=bool)
-    accept[colour[lv == 1]] = True  # the solver's z, where accepting nodes are
-    return True, *_canonical(delta, accept, int(colour[0]))
+        nodes = np.flatnonzero(self.encoded)
+        model = np.asarray(self.solver.get_model()[: self.M * self.k]) > 0
+        model = model.reshape(self.M, self.k)[nodes]
+        colour = np.full(self.M, -1, dtype=np.int64)  # -1: no state
+        colour[nodes] = np.where(model.any(axis=1), model.argmax(axis=1), -1)
+        child = nodes[nodes > 0]
+        par, a = self.fpta.parent[child], self.fpta.sym[child]
+        delta = np.full((self.k, self.K), -1, dtype=np.int64)
+        on = (colour[par] >= 0) & (colour[child] >= 0)
+        delta[colour[par][on], a[on]] = colour[child][on]
+        accept = np.zeros(self.k, dtype=bool)
+        accept[colour[nodes[self.lab[nodes] == 1]]] = True  # the solver's z, where accepting nodes are
+        return True, *_canonical(delta, accept, int(colour[0]))
+
+    def close(self) -> None:
+        self.solver.delete()
 
 
 def _canonical(delta: np.ndarray, accept: np.ndarray, q0: int) -> tuple[np.ndarray, np.ndarray]:
@@ -246,6 +285,67 @@ def _wrong(fpta: FPTA, lab: np.ndarray, delta: np.ndarray, accept: np.ndarray) -
     return np.flatnonzero(((lab == 1) & ~acc) | ((lab == 2) & acc))
 
 
+def _fit(fpta: FPTA, lab: np.ndarray, clique: list[int], k: int, chosen: np.ndarray, cfg: SatConfig):
+    """The counter-example rounds at ``k`` states, on one incremental solver (:class:`_Encoding`),
+    from the labelled nodes ``chosen``. Returns ``(status, delta, chosen, rounds, encoded)``:
+    ``status`` True with ``delta`` a DFA consistent with every trace, False when no ``k``-state DFA
+    fits the encoded part (so none fits them all), None when a call ran out of conflicts;
+    ``chosen`` grown by the rounds' counter-examples."""
+    if k < len(clique):  # the clique's nodes need distinct states
+        return False, None, chosen, 0, 0
+    enc = _Encoding(fpta, lab, clique, k)
+    rounds = 0
+    try:
+        while True:
+            rounds += 1
+            if rounds > 1 and not cfg.incremental:
+                enc.close()
+                enc = _Encoding(fpta, lab, clique, k)
+            enc.add(_closure(fpta, chosen))
+            ok, delta, accept = enc.solve(cfg.conflicts)
+            if not ok:
+                return ok, None, chosen, rounds, enc.n_encoded
+            wrong = _wrong(fpta, lab, delta, accept)
+            if wrong.size == 0:
+                return True, delta, chosen, rounds, enc.n_encoded
+            chosen = np.concatenate([chosen, *(wrong[lab[wrong] == v][: cfg.add] for v in (1, 2))])
+    finally:
+        enc.close()
+
+
+def _start(fpta: FPTA, lab: np.ndarray, clique: list[int], cfg: SatConfig) -> np.ndarray:
+    """The first labelled nodes encoded: the ``start`` shallowest of each label, the root and
+    the clique."""
+    labelled = [np.flatnonzero(lab == v)[: cfg.start] for v in (1, 2)]
+    return np.concatenate([*labelled, [0], clique]).astype(np.int64)
+
+
+def consistent_dfa(
+    fpta: FPTA, n_states: int, config: SatConfig | None = None
+) -> tuple[bool | None, np.ndarray | None]:
+    """A DFA of at most ``n_states`` states consistent with a labelled prefix tree, by the solver
+    alone (no EDSM, no search over sizes): the question "do the traces admit a DFA this small?".
+
+    Args:
+        fpta: from ``build_fpta(accepted, rejected)``.
+        n_states: the size asked for, >= 1.
+        config: the bounds (:class:`SatConfig`; its ``conflicts`` per call of the solver).
+
+    Returns:
+        ``(True, delta)`` with ``delta`` ``[k', |Sigma|]`` (-1: no transition; state 0 initial,
+        the others breadth-first, ``k' <= n_states`` reachable states) consistent with every
+        trace; ``(False, None)`` when none exists; ``(None, None)`` when a call ran out of
+        conflicts.
+    """
+    if isinstance(n_states, bool) or not isinstance(n_states, int) or n_states < 1:
+        raise ValueError(f"n_states must be an int >= 1, got {n_states!r}")
+    cfg = config or SatConfig()
+    lab = _labels(fpta)
+    clique = greedy_clique(fpta, cfg.clique_scan)
+    ok, delta, *_ = _fit(fpta, lab, clique, n_states, _start(fpta, lab, clique, cfg), cfg)
+    return ok, delta
+
+
 def dfasat_dfa(fpta: FPTA, config: SatConfig | None = None) -> SatResult:
     """The smallest DFA consistent with a labelled prefix tree, or EDSM's (module docstring).
 
@@ -259,16 +359,11 @@ def dfasat_dfa(fpta: FPTA, config: SatConfig | None = None) -> SatResult:
     upper = len(edsm_delta)
     clique = greedy_clique(fpta, cfg.clique_scan)
     k = max(len(clique), 1)
-    labelled = {v: np.flatnonzero(lab == v) for v in (1, 2)}
-    chosen = np.concatenate([labelled[1][: cfg.start], labelled[2][: cfg.start], [0], clique]).astype(
-        np.int64
-    )
+    chosen = _start(fpta, lab, clique, cfg)
     rounds, encoded = 0, 0
     while k < upper:
-        rounds += 1
-        nodes = _closure(fpta, chosen)
-        encoded = len(nodes)
-        ok, delta, accept = _solve(fpta, lab, nodes, clique, k, cfg.conflicts)
+        ok, delta, chosen, r, encoded = _fit(fpta, lab, clique, k, chosen, cfg)
+        rounds += r
         if ok is None:
             log.warning(
                 "dfasat: the solver's budget (%d conflicts) ran out at %d states; using EDSM's DFA (%d states)",
@@ -276,22 +371,18 @@ def dfasat_dfa(fpta: FPTA, config: SatConfig | None = None) -> SatResult:
                 k,
                 upper,
             )
-            return SatResult(edsm_delta, False, len(clique), rounds, len(nodes))
+            return SatResult(edsm_delta, False, len(clique), rounds, encoded)
         if not ok:  # no DFA of k states fits part of the traces, so none fits them all
             k += 1
             continue
-        wrong = _wrong(fpta, lab, delta, accept)
-        if wrong.size == 0:
-            log.info(
-                "dfasat: %d states (lower bound %d) in %d rounds, %d tree nodes encoded",
-                len(delta),
-                len(clique),
-                rounds,
-                len(nodes),
-            )
-            return SatResult(delta, True, len(clique), rounds, len(nodes))
-        add = [wrong[lab[wrong] == v][: cfg.add] for v in (1, 2)]
-        chosen = np.concatenate([chosen, *add])
+        log.info(
+            "dfasat: %d states (lower bound %d) in %d rounds, %d tree nodes encoded",
+            len(delta),
+            len(clique),
+            rounds,
+            encoded,
+        )
+        return SatResult(delta, True, len(clique), rounds, encoded)
     # every k below EDSM's size was refuted: EDSM's DFA is a smallest one
     log.info("dfasat: no DFA has fewer states than EDSM's %d; using it", upper)
     return SatResult(edsm_delta, True, len(clique), rounds, encoded)

@@ -50,6 +50,14 @@ the check even if they find the target's states exactly (the support of their PD
 the accepted traces); where ``any_trace`` is, so does any learner that finds them and keeps only
 the transitions the training traces take and the stops accepted ones make. A learner that finds
 other states, or guesses beyond the data, may do better or worse.
+
+**Whether the data single the target out** (:func:`rival`): the solver alone
+(:func:`automata.dfasat.consistent_dfa`) asked for a DFA with at most the target's states that
+is consistent with every training trace. The target is one, so the answer is a DFA or a budget
+that ran out. A DFA found that misses the check is a rival: as small as the target, as
+consistent with the data, and wrong on held-out traces. Where one exists, a learner that only
+keeps to the data and prefers fewer states (``dfasat``'s Occam choice) is not sure to find the
+target, whatever its search; a rival that meets the check settles nothing (it may be the target).
 """
 
 from __future__ import annotations
@@ -284,6 +292,32 @@ def ceiling(prob: Problem) -> dict:
                 ok += bool(final[q])
         out[name] = ok / max(len(prob.test_accepted), 1)
     return out
+
+
+def rival_pdfa(prob: Problem, conflicts: int = 1_000_000) -> PDFA | None:
+    """A DFA with at most the target's states consistent with the training traces (module
+    docstring, "Whether the data single the target out"), as the PDFA of
+    :func:`automata.edsm.pdfa_on_dfa` (the accepted traces' support and frequencies on it, as
+    ``dfasat`` gives); None when a solver call used ``conflicts`` conflicts."""
+    from automata import build_fpta
+    from automata.dfasat import SatConfig, consistent_dfa
+    from automata.edsm import pdfa_on_dfa
+
+    fpta = build_fpta(prob.train_accepted, prob.train_rejected)
+    ok, delta = consistent_dfa(fpta, prob.target.n_states, SatConfig(conflicts=conflicts))
+    if ok is False:  # the target itself is consistent with its own traces
+        raise RuntimeError(f"{prob.spec.name}: no DFA of the target's size fits its traces")
+    return None if ok is None else pdfa_on_dfa(fpta, delta, prob.target.alphabet)
+
+
+def rival(prob: Problem, conflicts: int = 1_000_000) -> dict:
+    """:func:`rival_pdfa` scored like the learners: ``{"status", "states", "accepted_rate",
+    "rejected_rate", "bcr"}``, ``status`` ``found`` or ``budget`` (the rest None)."""
+    model = rival_pdfa(prob, conflicts)
+    if model is None:
+        return {"status": "budget", "states": None, "accepted_rate": None, "rejected_rate": None, "bcr": None}
+    score = rates(pdfa_accepts(model, prob.test_accepted), pdfa_accepts(model, prob.test_rejected))
+    return {"status": "found", "states": model.n_states, **score}
 
 
 def pdfa_accepts(model: PDFA, traces: list[list[str]]) -> np.ndarray:

@@ -35,6 +35,7 @@ BENCHES = {
     "pareto": bench_pareto.main,
     "models": bench_models.main,
     "negatives": bench_negatives.main,
+    "dfasat": bench_negatives.sat_solvers,
     "expert": bench_expert.main,
     "gail": bench_gail.main,
     "gail-lr": bench_gail_lr.main,

@@ -60,7 +60,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from labelled import LabelledSpec, ceiling, dfa_accepts, make_problem, pdfa_accepts, rates, rpni_data
+from labelled import LabelledSpec, ceiling, dfa_accepts, make_problem, pdfa_accepts, rates, rival, rpni_data
 
 OUT = Path("runs/issue19")
 LEARNERS = ("edsm", "dfasat", "alergia-negative", "rpni", "aalpy-edsm", "alergia")
@@ -215,6 +215,52 @@ def main(n_trains=(1000, 10_000), seeds=(0, 1, 2), aalpy_edsm: bool = False, out
     return summary
 
 
+#: The targets the training traces cover at 1,000 (``ceiling_support >= 0.99``) where no learner
+#: met the check.
+RIVAL_TARGETS = ("dfa-20x4-s0", "dfa-20x4-s2", "dfa-50x8-s0", "dfa-50x8-s1", "dfa-50x8-s2", "pdfa-20x5-s1")
+
+
+def rivals(
+    names=RIVAL_TARGETS, n_train: int = 1000, conflicts: int = 1_000_000, out: Path = OUT
+) -> list[dict]:
+    """For each target, a consistent DFA with at most its states (:func:`labelled.rival`), scored
+    on the held-out traces. Writes ``rivals.json`` in ``out`` (atomically, after each target, so
+    an interrupted run keeps what it found)."""
+    specs = {s.name: s for s in suite()}
+    unknown = [n for n in names if n not in specs]
+    if unknown:
+        raise ValueError(f"unknown target(s) {', '.join(unknown)}; known: {', '.join(specs)}")
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for name in names:
+        prob = make_problem(specs[name], n_train)
+        t0 = time.perf_counter()
+        r = rival(prob, conflicts)
+        row = {
+            "target": name,
+            "target_states": prob.target.n_states,
+            "n_train": n_train,
+            "conflicts": conflicts,
+            **r,
+            "check": r["status"] == "found" and min(r["accepted_rate"], r["rejected_rate"]) >= 0.99,
+            "seconds": round(time.perf_counter() - t0, 1),
+        }
+        rows.append(row)
+        score = (
+            f"{row['states']} states, accepted {row['accepted_rate']:.3f} rejected {row['rejected_rate']:.3f}"
+            + ("  check" if row["check"] else "  misses the check: a rival")
+            if r["status"] == "found"
+            else f"the budget ran out ({conflicts:,} conflicts per call)"
+        )
+        print(
+            f"{name:>14} N={n_train} ({row['target_states']} states): {score}; {row['seconds']} s", flush=True
+        )
+        tmp = out / "rivals.json.tmp"
+        tmp.write_text(json.dumps(rows, indent=1) + "\n")
+        tmp.replace(out / "rivals.json")
+    return rows
+
+
 def shape_table(rows: list[dict]) -> str:
     """Markdown: per target shape and training size, the mean accepted-trace rate / rejected-trace
     rate over the seeds, and how many seeds meet the check, for each learner."""
@@ -354,13 +400,26 @@ if __name__ == "__main__":
     ap.add_argument("--gridworld", action="store_true", help="item 4 on DistShift3a instead")
     ap.add_argument("--compare", action="store_true", help="item 4 in the comparison, with 50 failures")
     ap.add_argument(
+        "--rivals",
+        nargs="*",
+        metavar="TARGET",
+        help="a consistent DFA of at most each target's size, by the solver alone (default: the "
+        "covered targets missed at 1,000); with --n-train (first value) and --conflicts",
+    )
+    ap.add_argument("--conflicts", type=int, default=1_000_000, help="(--rivals) per solver call")
+    ap.add_argument(
         "--eps",
         nargs="+",
         default=["auto", "0.05"],
         help="(--gridworld, --compare) ALERGIA's eps values, or auto",
     )
     a = ap.parse_args()
-    if a.compare:
+    if a.rivals is not None:
+        try:
+            rivals(tuple(a.rivals) or RIVAL_TARGETS, a.n_train[0], a.conflicts, Path(a.out))
+        except ValueError as e:
+            ap.error(str(e))
+    elif a.compare:
         compare(tuple(e if e == "auto" else float(e) for e in a.eps), Path(a.out))
     elif a.gridworld:
         gridworld(eps_values=tuple(e if e == "auto" else float(e) for e in a.eps), out=Path(a.out))

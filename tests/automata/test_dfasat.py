@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from automata import Algo, build_fpta, learn_pdfa
-from automata.dfasat import SatConfig, dfasat, dfasat_dfa, greedy_clique
+from automata.dfasat import SatConfig, consistent_dfa, dfasat, dfasat_dfa, greedy_clique
 from automata.edsm import edsm, edsm_dfa
 from tests.automata.test_edsm import _target, random_labelled
 
@@ -155,3 +155,66 @@ def test_without_rejected_traces_it_learns_one_state_and_says_so(caplog):
     with caplog.at_level("WARNING", logger="automata.learn"):
         A = learn_pdfa([["a", "b"], ["b"], ["a", "a", "b"]], "dfasat")
     assert A.n_states == 1 and "without rejected traces" in caplog.text
+
+
+def _consistent(acc, rej, alphabet, delta) -> bool:
+    """Every accepted trace stays on ``delta``'s transitions, and no rejected trace ends in a
+    state where an accepted one does (a missing transition rejects)."""
+    xi = {x: i for i, x in enumerate(alphabet)}
+
+    def end(t):
+        q = 0
+        for x in t:
+            q = int(delta[q, xi[x]])
+            if q < 0:
+                return -1
+        return q
+
+    ends = {end(t) for t in acc}
+    return -1 not in ends and not any(end(t) in ends for t in rej)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_consistent_dfa_answers_as_brute_force(seed):
+    """For every size up to 3: a DFA exists exactly when brute force finds one, and the DFA
+    returned is consistent with the traces and no larger than asked."""
+    acc, rej = small_problem(seed)
+    if not acc or not rej:
+        pytest.skip("one label only")
+    f = build_fpta(acc, rej)
+    for n in (1, 2, 3):
+        ok, delta = consistent_dfa(f, n, STINGY)
+        assert ok is consistent_dfa_exists(acc, rej, list(f.alphabet), n), n
+        if ok:
+            assert delta.shape[0] <= n and _consistent(acc, rej, list(f.alphabet), delta)
+        else:
+            assert delta is None
+
+
+def test_consistent_dfa_budget_and_bad_input():
+    from labelled import make_problem
+    from study_negatives import suite
+
+    p = make_problem({s.name: s for s in suite()}["pdfa-10x4-s2"], n_train=1000)
+    f = build_fpta(p.train_accepted, p.train_rejected)
+    assert consistent_dfa(f, 9, SatConfig(conflicts=1)) == (None, None)
+    ok, delta = consistent_dfa(f, 10)
+    assert ok and _consistent(p.train_accepted, p.train_rejected, list(f.alphabet), delta)
+    for bad in (0, True, 2.0):
+        with pytest.raises(ValueError, match="n_states"):
+            consistent_dfa(f, bad)
+    with pytest.raises(ValueError, match=r"SatConfig\.incremental"):
+        SatConfig(incremental=1)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_one_incremental_solver_per_size_finds_what_new_solvers_find(seed):
+    """The rounds on one incremental solver and on a new solver each: the same smallest size,
+    proved, from the same counter-example rounds' start."""
+    acc, rej = small_problem(seed)
+    if not acc or not rej:
+        pytest.skip("one label only")
+    f = build_fpta(acc, rej)
+    a = dfasat_dfa(f, STINGY)
+    b = dfasat_dfa(f, SatConfig(start=1, add=1, clique_scan=1, incremental=False))
+    assert a.exact and b.exact and a.delta.shape == b.delta.shape

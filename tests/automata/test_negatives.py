@@ -334,3 +334,27 @@ def test_ceiling_support_is_edsm_pdfa_on_the_target():
         assert c["support"] <= c["any_trace"] <= 1
         seen.append(c["support"])
     assert min(seen) < 1  # so that the comparison above is not only of ones
+
+
+def test_rival_is_consistent_and_no_larger_than_the_target():
+    """labelled.rival_pdfa: a DFA with at most the target's states that gives every accepted
+    training trace probability > 0 and every rejected one 0 (on generated problems of both kinds),
+    and rival's status when a solver call runs out of conflicts."""
+    from labelled import LabelledSpec, make_problem, pdfa_accepts, rival, rival_pdfa
+
+    for seed, (kind, n, k) in enumerate([("dfa", 8, 3), ("pdfa", 10, 4)]):
+        p = make_problem(LabelledSpec("t", kind, n, k, 0.4, seed=seed), n_train=200, n_test=100, capacity=300)
+        model = rival_pdfa(p)
+        assert model.n_states <= p.target.n_states
+        assert pdfa_accepts(model, p.train_accepted).all() and not pdfa_accepts(model, p.train_rejected).any()
+        r = rival(p)
+        assert r["status"] == "found" and r["states"] == model.n_states
+        assert r["accepted_rate"] == pdfa_accepts(model, p.test_accepted).mean()
+    p = make_problem(LabelledSpec("t", "dfa", 20, 4, 0.5, seed=0), n_train=300, n_test=100, capacity=300)
+    assert rival(p, conflicts=1) == {
+        "status": "budget",
+        "states": None,
+        "accepted_rate": None,
+        "rejected_rate": None,
+        "bcr": None,
+    }

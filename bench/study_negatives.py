@@ -242,7 +242,8 @@ def rivals(
             "n_train": n_train,
             "conflicts": conflicts,
             **r,
-            "check": r["status"] == "found" and min(r["accepted_rate"], r["rejected_rate"]) >= 0.99,
+            # the check on the rival (None: no DFA found)
+            "check": min(r["accepted_rate"], r["rejected_rate"]) >= 0.99 if r["status"] == "found" else None,
             "seconds": round(time.perf_counter() - t0, 1),
         }
         rows.append(row)

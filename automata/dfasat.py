@@ -31,8 +31,8 @@ none fits all the traces). When the DFA found is consistent with *every* trace, 
 smallest: a DFA consistent with all the traces is consistent with the subset. The rounds at one
 ``k`` share one incremental solver: each round adds the new nodes' clauses, and the solver keeps
 its learned clauses and its last assignment (a new ``k`` gets a new solver). On the 27 targets
-of ``bench/study_negatives.py`` this took 70.7 s in all at 1,000 traces per label and 220 s at
-10,000, against 96.3 s and 343 s with a new solver per round (``SatConfig(incremental=False)``;
+of ``bench/study_negatives.py`` this took 66.3 s in all at 1,000 traces per label and 143 s at
+10,000, against 85.4 s and 240 s with a new solver per round (``SatConfig(incremental=False)``;
 ``make bench BENCH=dfasat``, the two side by side). Both gave DFAs of the same sizes, except on
 one target at 1,000, where the incremental solver proved 16 states the smallest and a new solver
 per round ran out of conflicts at 16. :func:`consistent_dfa` asks the solver alone for a DFA of
@@ -73,7 +73,8 @@ class SatConfig:
         conflicts: the solver's conflict budget per call; beyond it, EDSM's DFA.
         clique_scan: the first (breadth-first) tree nodes the greedy clique is drawn from.
         incremental: the rounds at one size share one solver (module docstring); False gives
-            each round a new solver, as before (kept for ``bench/bench_negatives.py``).
+            each round a new solver with every node so far (kept for
+            ``bench/bench_negatives.py``).
     """
 
     start: int = 100
@@ -168,8 +169,9 @@ def _closure(fpta: FPTA, nodes: np.ndarray) -> np.ndarray:
 class _Encoding:
     """One solver for ``k`` colours, to which tree nodes are added round by round (incremental:
     the solver keeps what it learned, and its last assignment as its first guess, across the
-    counter-example rounds). Variables are numbered by global tree node, so a node's clauses do
-    not depend on which nodes came before it."""
+    counter-example rounds). The ``y`` and ``z`` variables come first; each node gets its ``k``
+    ``x`` variables when it is encoded, so the solver's size follows the encoded nodes, not the
+    tree."""
 
     def __init__(self, fpta: FPTA, lab: np.ndarray, clique: list[int], k: int):
         from pysat.solvers import Solver
@@ -177,7 +179,10 @@ class _Encoding:
         self.fpta, self.lab, self.k = fpta, lab, k
         self.M, self.K = fpta.n_nodes, max(len(fpta.alphabet), 1)
         self.live = fpta.count > 0  # on an accepted trace: the node has a state
-        self.encoded = np.zeros(self.M, dtype=bool)
+        self.slot = np.full(self.M, -1, dtype=np.int64)  # a node's place among the encoded ones
+        self.order = np.zeros(0, dtype=np.int64)  # the encoded nodes, by slot
+        self.fixed = dict(zip(clique, range(len(clique)), strict=True))  # clique node -> its colour
+        self.xbase = 1 + self.K * k * k + k
         self.solver = Solver(name="cadical153")
         cols = np.arange(k)
         h, j = np.triu_indices(k, 1)
@@ -187,28 +192,29 @@ class _Encoding:
         self.solver.append_formula(
             np.stack([-self._y(s, i, h[None, :]).ravel(), -self._y(s, i, j[None, :]).ravel()], 1).tolist()
         )
-        self.solver.append_formula([[int(self._x(c, i))] for i, c in enumerate(clique)])
-
-    def _x(self, v, i):  # node v has colour i
-        return 1 + v * self.k + i
 
     def _y(self, s, i, j):  # colour i goes to colour j on symbol s
-        return 1 + self.M * self.k + (s * self.k + i) * self.k + j
+        return 1 + (s * self.k + i) * self.k + j
 
     def _z(self, i):  # colour i accepts
-        return 1 + self.M * self.k + self.K * self.k * self.k + i
+        return 1 + self.K * self.k * self.k + i
+
+    def _x(self, v, i):  # node v (encoded) has colour i
+        return self.xbase + self.slot[v] * self.k + i
 
     @property
     def n_encoded(self) -> int:
-        return int(self.encoded.sum())
+        return len(self.order)
 
     def add(self, nodes: np.ndarray) -> None:
         """Encode ``nodes`` (closed under parents, with the root); those already in are skipped."""
-        new = nodes[~self.encoded[nodes]]
-        self.encoded[new] = True
+        new = nodes[self.slot[nodes] < 0]
+        self.slot[new] = len(self.order) + np.arange(len(new))
+        self.order = np.concatenate([self.order, new])
         x, y, k = self._x, self._y, self.k
         cols = np.arange(k)
         clauses = x(new[self.live[new]][:, None], cols[None, :]).tolist()
+        clauses += [[int(x(v, self.fixed[v]))] for v in new.tolist() if v in self.fixed]
         for label, sign in ((1, 1), (2, -1)):
             v = new[self.lab[new] == label]
             zi = np.broadcast_to(self._z(cols)[None, :], (len(v), k)).ravel()
@@ -246,9 +252,9 @@ class _Encoding:
         ok = self.solver.solve_limited()
         if not ok:
             return ok, None, None
-        nodes = np.flatnonzero(self.encoded)
-        model = np.asarray(self.solver.get_model()[: self.M * self.k]) > 0
-        model = model.reshape(self.M, self.k)[nodes]
+        nodes, n = self.order, len(self.order)
+        model = np.asarray(self.solver.get_model()[self.xbase - 1 : self.xbase - 1 + n * self.k]) > 0
+        model = model.reshape(n, self.k)
         colour = np.full(self.M, -1, dtype=np.int64)  # -1: no state
         colour[nodes] = np.where(model.any(axis=1), model.argmax(axis=1), -1)
         child = nodes[nodes > 0]
@@ -301,7 +307,10 @@ def _fit(fpta: FPTA, lab: np.ndarray, clique: list[int], k: int, chosen: np.ndar
             if rounds > 1 and not cfg.incremental:
                 enc.close()
                 enc = _Encoding(fpta, lab, clique, k)
+            before = enc.n_encoded
             enc.add(_closure(fpta, chosen))
+            if enc.n_encoded == before:  # a counter-example is never encoded (the DFA fits those)
+                raise RuntimeError("dfasat: a round encoded no new node")
             ok, delta, accept = enc.solve(cfg.conflicts)
             if not ok:
                 return ok, None, chosen, rounds, enc.n_encoded

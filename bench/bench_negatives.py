@@ -157,42 +157,52 @@ def main(sizes=(1_000, 10_000), repeats: int = 3) -> dict:
     return {"runs": out}
 
 
-def sat_solvers(n_train: int = 1000) -> dict:
+def sat_solvers(n_trains=(1_000, 10_000)) -> dict:
     """``dfasat``'s counter-example rounds on one incremental solver per size (the default)
-    against a new solver per round (``SatConfig(incremental=False)``): the 27 targets of
-    ``study_negatives.py`` with ``n_train`` traces of each label, the two interleaved per target,
-    one call each (the result is deterministic), CPU seconds of this process. Reported, no target:
-    ``make bench BENCH=dfasat``."""
+    against a new solver per round (``SatConfig(incremental=False)``, the way before the solver
+    was incremental): the 27 targets of ``study_negatives.py`` with ``n`` traces of each label
+    for each ``n`` in ``n_trains``, the two interleaved per target, one call each (the result is
+    deterministic), CPU seconds of this process. Reported, no target: ``make bench BENCH=dfasat``
+    (about 12 minutes)."""
     from labelled import make_problem
     from study_negatives import suite
 
     from automata import build_fpta
     from automata.dfasat import SatConfig, dfasat_dfa
 
-    out, total = [], {"incremental": 0.0, "new": 0.0}
-    for spec in suite():
-        p = make_problem(spec, n_train=n_train)  # the study's data (its held-out traces unused)
-        f = build_fpta(p.train_accepted, p.train_rejected)
-        row = {"target": spec.name}
-        for name, cfg in (("incremental", SatConfig()), ("new", SatConfig(incremental=False))):
-            res = []
-            secs = _timed(lambda f=f, cfg=cfg, res=res: res.append(dfasat_dfa(f, cfg)))
-            total[name] += secs
-            row |= {f"{name}_s": secs, f"{name}_states": len(res[0].delta), f"{name}_exact": res[0].exact}
-        out.append(row)
+    result = {}
+    for n_train in n_trains:
+        out, total = [], {"incremental": 0.0, "new": 0.0}
+        for spec in suite():
+            p = make_problem(spec, n_train=n_train)  # the study's data (its held-out traces unused)
+            f = build_fpta(p.train_accepted, p.train_rejected)
+            row = {"target": spec.name}
+            for name, cfg in (("incremental", SatConfig()), ("new", SatConfig(incremental=False))):
+                res = []
+                secs = _timed(lambda f=f, cfg=cfg, res=res: res.append(dfasat_dfa(f, cfg)))
+                total[name] += secs
+                row |= {f"{name}_s": secs, f"{name}_states": len(res[0].delta), f"{name}_exact": res[0].exact}
+            out.append(row)
+            print(
+                f"[dfasat] {spec.name} at {n_train:,}: incremental {row['incremental_s']:.2f}s "
+                f"({row['incremental_states']} states, {'proved' if row['incremental_exact'] else 'EDSM'}) vs a "
+                f"new solver per round {row['new_s']:.2f}s ({row['new_states']} states, "
+                f"{'proved' if row['new_exact'] else 'EDSM'})",
+                flush=True,
+            )
+        ratio = total["incremental"] / total["new"]
         print(
-            f"[dfasat] {spec.name}: incremental {row['incremental_s']:.2f}s ({row['incremental_states']} states, "
-            f"{'proved' if row['incremental_exact'] else 'EDSM'}) vs a new solver per round {row['new_s']:.2f}s "
-            f"({row['new_states']} states, {'proved' if row['new_exact'] else 'EDSM'})",
+            f"[dfasat] {len(out)} targets at {n_train:,} per label: incremental {total['incremental']:.1f}s vs a "
+            f"new solver per round {total['new']:.1f}s: ratio {ratio:.3f} (reported)",
             flush=True,
         )
-    ratio = total["incremental"] / total["new"]
-    print(
-        f"[dfasat] {len(out)} targets at {n_train:,} per label: incremental {total['incremental']:.1f}s vs a new "
-        f"solver per round {total['new']:.1f}s: ratio {ratio:.3f} (reported)",
-        flush=True,
-    )
-    return {"targets": out, "incremental_s": total["incremental"], "new_s": total["new"], "ratio": ratio}
+        result[str(n_train)] = {
+            "targets": out,
+            "incremental_s": total["incremental"],
+            "new_s": total["new"],
+            "ratio": ratio,
+        }
+    return result
 
 
 if __name__ == "__main__":

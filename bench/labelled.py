@@ -312,12 +312,16 @@ def rival_pdfa(prob: Problem, conflicts: int = 1_000_000) -> PDFA | None:
 
 def rival(prob: Problem, conflicts: int = 1_000_000) -> dict:
     """:func:`rival_pdfa` scored like the learners: ``{"status", "states", "accepted_rate",
-    "rejected_rate", "bcr"}``, ``status`` ``found`` or ``budget`` (the rest None)."""
+    "rejected_rate", "bcr", "delta"}``, ``status`` ``found`` or ``budget`` (the rest None);
+    ``delta`` the rival's transitions as lists (``[q][a]``, symbols in the target's order, -1:
+    none), so that it can be checked without the solver."""
     model = rival_pdfa(prob, conflicts)
     if model is None:
-        return {"status": "budget", "states": None, "accepted_rate": None, "rejected_rate": None, "bcr": None}
+        return dict.fromkeys(("states", "accepted_rate", "rejected_rate", "bcr", "delta"), None) | {
+            "status": "budget"
+        }
     score = rates(pdfa_accepts(model, prob.test_accepted), pdfa_accepts(model, prob.test_rejected))
-    return {"status": "found", "states": model.n_states, **score}
+    return {"status": "found", "states": model.n_states, **score, "delta": model.delta.tolist()}
 
 
 def pdfa_accepts(model: PDFA, traces: list[list[str]]) -> np.ndarray:

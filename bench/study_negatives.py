@@ -415,11 +415,16 @@ if __name__ == "__main__":
         help="(--gridworld, --compare) ALERGIA's eps values, or auto",
     )
     a = ap.parse_args()
+    if Path(a.out).exists() and not Path(a.out).is_dir():
+        ap.error(f"--out {a.out}: exists and is not a folder")
     if a.rivals is not None:
-        try:
-            rivals(tuple(a.rivals) or RIVAL_TARGETS, a.n_train[0], a.conflicts, Path(a.out))
-        except ValueError as e:
-            ap.error(str(e))
+        names = tuple(a.rivals) or RIVAL_TARGETS
+        unknown = sorted(set(names) - {s.name for s in suite()})
+        if unknown:
+            ap.error(f"unknown target(s) {', '.join(unknown)}; known: {', '.join(s.name for s in suite())}")
+        if a.conflicts < 1 or not 1 <= a.n_train[0] <= 10_000:
+            ap.error("--conflicts must be >= 1 and --n-train in 1..10000")
+        rivals(names, a.n_train[0], a.conflicts, Path(a.out))
     elif a.compare:
         compare(tuple(e if e == "auto" else float(e) for e in a.eps), Path(a.out))
     elif a.gridworld:

@@ -111,7 +111,10 @@ def test_never_more_states_than_edsm(seed):
 def test_a_known_target_where_edsm_fails():
     """The study's 10-state, 4-symbol PDFA target (seed 2) from 1,000 traces of each label: EDSM
     misses the issue's check (>= 99% of held-out accepted traces accepted and of rejected ones
-    rejected), the smallest consistent DFA meets it, with fewer states."""
+    rejected) with more states than the target; the smallest consistent DFA has the target's 10,
+    proved, and scores higher. (Whether it meets the check depends on which of several smallest
+    DFAs the solver returns: three versions of the solver's encoding returned ones scoring
+    0.993 / 0.994, 0.995 / 0.995 and 0.987 / 0.987.)"""
     from labelled import make_problem, pdfa_accepts, rates
     from study_negatives import suite
 
@@ -122,8 +125,9 @@ def test_a_known_target_where_edsm_fails():
         scores[algo] = (A.n_states, rates(pdfa_accepts(A, p.test_accepted), pdfa_accepts(A, p.test_rejected)))
     (ne, re), (ns, rs) = scores["edsm"], scores["dfasat"]
     assert min(re["accepted_rate"], re["rejected_rate"]) < 0.99, re
-    assert rs["accepted_rate"] >= 0.99 and rs["rejected_rate"] >= 0.99, rs
-    assert ns < ne
+    assert dfasat_dfa(build_fpta(p.train_accepted, p.train_rejected)).exact
+    assert ns == 10 < ne
+    assert rs["bcr"] > re["bcr"] + 0.03, (rs, re)
 
 
 def test_when_the_budget_runs_out_it_is_edsm(caplog):
@@ -198,6 +202,8 @@ def test_consistent_dfa_budget_and_bad_input():
     p = make_problem({s.name: s for s in suite()}["pdfa-10x4-s2"], n_train=1000)
     f = build_fpta(p.train_accepted, p.train_rejected)
     assert consistent_dfa(f, 9, SatConfig(conflicts=1)) == (None, None)
+    clique = len(greedy_clique(f))
+    assert consistent_dfa(f, clique - 1) == (False, None)  # the clique's nodes need distinct states
     ok, delta = consistent_dfa(f, 10)
     assert ok and _consistent(p.train_accepted, p.train_rejected, list(f.alphabet), delta)
     for bad in (0, True, 2.0):
@@ -215,6 +221,24 @@ def test_one_incremental_solver_per_size_finds_what_new_solvers_find(seed):
     if not acc or not rej:
         pytest.skip("one label only")
     f = build_fpta(acc, rej)
-    a = dfasat_dfa(f, STINGY)
-    b = dfasat_dfa(f, SatConfig(start=1, add=1, clique_scan=1, incremental=False))
+    import automata.dfasat as D
+
+    made = []
+
+    class Counted(D._Encoding):
+        def __init__(self, *args):
+            made.append(args[3])  # k
+            super().__init__(*args)
+
+    D_Encoding = D._Encoding
+    D._Encoding = Counted
+    try:
+        a = dfasat_dfa(f, STINGY)
+        sizes_a, made[:] = list(made), []
+        b = dfasat_dfa(f, SatConfig(start=1, add=1, clique_scan=1, incremental=False))
+        sizes_b = list(made)
+    finally:
+        D._Encoding = D_Encoding
     assert a.exact and b.exact and a.delta.shape == b.delta.shape
+    # one solver per size tried (consecutive sizes), against one per round
+    assert sizes_a == list(range(sizes_a[0], sizes_a[0] + len(sizes_a))) and len(sizes_b) == b.rounds

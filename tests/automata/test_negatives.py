@@ -348,7 +348,7 @@ def test_rival_is_consistent_and_no_larger_than_the_target():
         assert model.n_states <= p.target.n_states
         assert pdfa_accepts(model, p.train_accepted).all() and not pdfa_accepts(model, p.train_rejected).any()
         r = rival(p)
-        assert r["status"] == "found" and r["states"] == model.n_states
+        assert r["status"] == "found" and r["states"] == model.n_states and r["delta"] == model.delta.tolist()
         assert r["accepted_rate"] == pdfa_accepts(model, p.test_accepted).mean()
     p = make_problem(LabelledSpec("t", "dfa", 20, 4, 0.5, seed=0), n_train=300, n_test=100, capacity=300)
     assert rival(p, conflicts=1) == {
@@ -357,4 +357,39 @@ def test_rival_is_consistent_and_no_larger_than_the_target():
         "accepted_rate": None,
         "rejected_rate": None,
         "bcr": None,
+        "delta": None,
     }
+
+
+def test_the_readme_rivals_fit_the_traces_and_miss_the_check():
+    """The rivals the README cites (bench/rivals.json, found by study_negatives.py --rivals),
+    checked without the solver: each DFA has at most its target's states, takes every accepted
+    training trace to a state where accepted traces end and no rejected one there, and accepts
+    and rejects the held-out traces at the stored rates, below the issue's 99%."""
+    import json
+
+    from labelled import make_problem
+    from study_negatives import suite
+
+    specs = {s.name: s for s in suite()}
+    stored = json.loads((Path(__file__).resolve().parents[2] / "bench" / "rivals.json").read_text())
+    assert {r["target"] for r in stored} == {"dfa-20x4-s2", "pdfa-20x5-s1"}
+    for r in stored:
+        p = make_problem(specs[r["target"]], n_train=r["n_train"])
+        delta = np.asarray(r["delta"])
+        index = {a: i for i, a in enumerate(r["alphabet"])}
+
+        def end(t, delta=delta, index=index):
+            q = 0
+            for x in t:
+                q = int(delta[q, index[x]])
+                if q < 0:
+                    return -1
+            return q
+
+        final = {end(t) for t in p.train_accepted}
+        assert -1 not in final and delta.shape[0] <= p.target.n_states
+        assert not any(end(t) in final for t in p.train_rejected)
+        acc = np.mean([end(t) in final for t in p.test_accepted])
+        rej = np.mean([end(t) not in final for t in p.test_rejected])
+        assert (acc, rej) == (r["accepted_rate"], r["rejected_rate"]) and min(acc, rej) < 0.99

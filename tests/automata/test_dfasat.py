@@ -161,21 +161,22 @@ def test_without_rejected_traces_it_learns_one_state_and_says_so(caplog):
     assert A.n_states == 1 and "without rejected traces" in caplog.text
 
 
+def dfa_end(delta, alphabet, t) -> int:
+    """The state ``delta`` (``[q, a]``, state 0 initial, symbols in ``alphabet``'s order) ends
+    ``t`` in, -1 where a transition is missing."""
+    q = 0
+    for x in t:
+        q = int(delta[q, alphabet.index(x)])
+        if q < 0:
+            return -1
+    return q
+
+
 def _consistent(acc, rej, alphabet, delta) -> bool:
     """Every accepted trace stays on ``delta``'s transitions, and no rejected trace ends in a
     state where an accepted one does (a missing transition rejects)."""
-    xi = {x: i for i, x in enumerate(alphabet)}
-
-    def end(t):
-        q = 0
-        for x in t:
-            q = int(delta[q, xi[x]])
-            if q < 0:
-                return -1
-        return q
-
-    ends = {end(t) for t in acc}
-    return -1 not in ends and not any(end(t) in ends for t in rej)
+    ends = {dfa_end(delta, alphabet, t) for t in acc}
+    return -1 not in ends and not any(dfa_end(delta, alphabet, t) in ends for t in rej)
 
 
 @pytest.mark.parametrize("seed", range(12))

@@ -371,21 +371,17 @@ def test_the_readme_rivals_fit_the_traces_and_miss_the_check():
     from labelled import make_problem
     from study_negatives import suite
 
+    from tests.automata.test_dfasat import dfa_end
+
     specs = {s.name: s for s in suite()}
     stored = json.loads((Path(__file__).resolve().parents[2] / "bench" / "rivals.json").read_text())
     assert {r["target"] for r in stored} == {"dfa-20x4-s2", "pdfa-20x5-s1"}
     for r in stored:
         p = make_problem(specs[r["target"]], n_train=r["n_train"])
         delta = np.asarray(r["delta"])
-        index = {a: i for i, a in enumerate(r["alphabet"])}
 
-        def end(t, delta=delta, index=index):
-            q = 0
-            for x in t:
-                q = int(delta[q, index[x]])
-                if q < 0:
-                    return -1
-            return q
+        def end(t, delta=delta, alphabet=r["alphabet"]):
+            return dfa_end(delta, alphabet, t)
 
         final = {end(t) for t in p.train_accepted}
         assert -1 not in final and delta.shape[0] <= p.target.n_states

@@ -220,6 +220,13 @@ def main(n_trains=(1000, 10_000), seeds=(0, 1, 2), aalpy_edsm: bool = False, out
 RIVAL_TARGETS = ("dfa-20x4-s0", "dfa-20x4-s2", "dfa-50x8-s0", "dfa-50x8-s1", "dfa-50x8-s2", "pdfa-20x5-s1")
 
 
+def unknown_targets(names) -> str | None:
+    """What is wrong with ``names`` as targets of :func:`suite`, or None."""
+    known = [s.name for s in suite()]
+    unknown = sorted(set(names) - set(known))
+    return f"unknown target(s) {', '.join(unknown)}; known: {', '.join(known)}" if unknown else None
+
+
 def rivals(
     names=RIVAL_TARGETS, n_train: int = 1000, conflicts: int = 1_000_000, out: Path = OUT
 ) -> list[dict]:
@@ -227,9 +234,8 @@ def rivals(
     on the held-out traces. Writes ``rivals.json`` in ``out`` (atomically, after each target, so
     an interrupted run keeps what it found)."""
     specs = {s.name: s for s in suite()}
-    unknown = [n for n in names if n not in specs]
-    if unknown:
-        raise ValueError(f"unknown target(s) {', '.join(unknown)}; known: {', '.join(specs)}")
+    if problem := unknown_targets(names):
+        raise ValueError(problem)
     out.mkdir(parents=True, exist_ok=True)
     rows = []
     for name in names:
@@ -419,9 +425,8 @@ if __name__ == "__main__":
         ap.error(f"--out {a.out}: exists and is not a folder")
     if a.rivals is not None:
         names = tuple(a.rivals) or RIVAL_TARGETS
-        unknown = sorted(set(names) - {s.name for s in suite()})
-        if unknown:
-            ap.error(f"unknown target(s) {', '.join(unknown)}; known: {', '.join(s.name for s in suite())}")
+        if problem := unknown_targets(names):
+            ap.error(problem)
         if a.conflicts < 1 or not 1 <= a.n_train[0] <= 10_000:
             ap.error("--conflicts must be >= 1 and --n-train in 1..10000")
         rivals(names, a.n_train[0], a.conflicts, Path(a.out))

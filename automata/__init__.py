@@ -11,6 +11,7 @@ from action/output traces, :class:`IOMDP`).
 """
 
 from automata.dfa import DFA, load_spec
+from automata.dfasat import SatConfig
 from automata.fpta import FPTA, build_fpta
 from automata.ioalergia import IOMDP, IOTraceError, learn_io_mdp
 from automata.learn import Algo, default_eps, learn_fpta, learn_pdfa, mc_to_pdfa
@@ -38,6 +39,7 @@ __all__ = [
     "Algo",
     "IOTraceError",
     "PDFAError",
+    "SatConfig",
     "Selection",
     "SmoothedPDFA",
     "Smoothing",

@@ -48,7 +48,8 @@ Learners (:class:`Algo`):
   solver on a growing part of the prefix tree, with the accepted traces' frequencies on
   it; EDSM's DFA when the solver's conflict budget runs out. Slower than ``edsm``, and
   it generalises where EDSM's greedy merges go wrong (README, "Accepted and rejected
-  traces"). No parameter either.
+  traces"). No parameter either; its search's bounds are ``sat``
+  (:class:`automata.dfasat.SatConfig`), such as a larger conflict budget.
 
 The learners other than ``alergia-negative``, ``edsm`` and ``dfasat`` refuse rejected
 traces rather than ignore them.
@@ -75,7 +76,7 @@ from enum import Enum
 import numpy as np
 
 from automata.alergia import alergia
-from automata.dfasat import dfasat
+from automata.dfasat import SatConfig, dfasat
 from automata.edsm import edsm
 from automata.fpta import FPTA, build_fpta
 from automata.mdi import mdi
@@ -211,14 +212,18 @@ def learn_fpta(
     eps: float | None = None,
     alphabet: Sequence[str] | None = None,
     max_states: int | None = None,
+    sat: SatConfig | None = None,
 ) -> PDFA:
-    """A native learner (``alergia``, ``mdi``, ``alergia-negative`` or ``edsm``) on an already built prefix tree.
+    """A native learner (``alergia``, ``mdi``, ``alergia-negative``, ``edsm`` or ``dfasat``) on an
+    already built prefix tree.
 
-    ``eps`` as in :func:`learn_pdfa` (None: :func:`default_eps`); ``max_states``
-    raises :class:`~automata.merging.TooManyStates` beyond that many states. A tree
-    with rejected traces (``build_fpta(traces, rejected)``) needs ``alergia-negative`` or ``edsm``.
+    ``eps`` and ``sat`` as in :func:`learn_pdfa` (``eps`` None: :func:`default_eps`);
+    ``max_states`` raises :class:`~automata.merging.TooManyStates` beyond that many states. A tree
+    with rejected traces (``build_fpta(traces, rejected)``) needs ``alergia-negative``, ``edsm``
+    or ``dfasat``.
     """
     algo = Algo(algo)
+    _check_sat(algo, sat)
     eps = check_eps(algo, default_eps(algo, fpta.n_traces) if eps is None else eps)
     if fpta.rejected is not None and algo not in NEGATIVE:
         raise ValueError(
@@ -228,7 +233,7 @@ def learn_fpta(
     if algo is Algo.edsm:
         return edsm(fpta, alphabet=alphabet)
     if algo is Algo.dfasat:
-        return dfasat(fpta, alphabet=alphabet)
+        return dfasat(fpta, alphabet=alphabet, config=sat)
     if algo in (Algo.alergia, Algo.alergia_negative):
         return alergia(fpta, eps, same_symbol=True, alphabet=alphabet, max_states=max_states)
     if algo is Algo.mdi:
@@ -270,6 +275,7 @@ def learn_pdfa(
     eps: float | str | None = None,
     alphabet: Sequence[str] | None = None,
     rejected: Iterable[Sequence[str]] | None = None,
+    sat: SatConfig | None = None,
 ) -> PDFA:
     """Learn a PDFA from traces (lists of symbols).
 
@@ -291,8 +297,11 @@ def learn_pdfa(
             (the module docstring); the other learners raise ``ValueError`` if any
             is given. A trace both in ``traces`` and in ``rejected`` raises
             ``ValueError``.
+        sat: ``dfasat``'s search bounds (:class:`automata.dfasat.SatConfig`; None: its
+            defaults, 20,000 conflicts per solver call); ``ValueError`` for the other learners.
     """
     algo = Algo(algo)
+    _check_sat(algo, sat)
     traces = [t if isinstance(t, list) else list(t) for t in traces]
     rejected = [t if isinstance(t, list) else list(t) for t in (rejected or [])]
     if not traces:
@@ -316,7 +325,7 @@ def learn_pdfa(
             missing = set(fpta.alphabet) - set(alphabet)
             if missing:
                 raise ValueError(f"traces use symbols outside the given alphabet: {sorted(missing)}")
-        pdfa = learn_fpta(fpta, algo, eps, alphabet)
+        pdfa = learn_fpta(fpta, algo, eps, alphabet, sat=sat)
         if rejected:
             _check_rejected(pdfa, rejected)
         log.info(
@@ -338,6 +347,15 @@ def learn_pdfa(
     pdfa = mc_to_pdfa(mc, alphabet if alphabet is not None else seen)
     log.info("%s learned %d states from %d traces (eps=%g)", algo.value, pdfa.n_states, len(data), eps)
     return pdfa
+
+
+def _check_sat(algo: Algo, sat: SatConfig | None) -> None:
+    if sat is None:
+        return
+    if algo is not Algo.dfasat:
+        raise ValueError(f"sat (the SAT solver's bounds) is for dfasat, not {algo.value}")
+    if not isinstance(sat, SatConfig):
+        raise ValueError(f"sat must be an automata.dfasat.SatConfig, got {sat!r}")
 
 
 def _check_rejected(pdfa: PDFA, rejected: list[list[str]]) -> None:

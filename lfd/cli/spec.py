@@ -86,6 +86,12 @@ def learn(
     ),
     holdout: float = typer.Option(0.0, "--holdout", help="fraction of traces held out to report perplexity"),
     seed: int = typer.Option(0, "--seed", min=0, help="seeds the held-out split"),
+    conflicts: int | None = typer.Option(
+        None,
+        "--conflicts",
+        help="dfasat only: the SAT solver's conflict budget per call (default 20000); when it runs "
+        "out, dfasat returns EDSM's DFA and warns",
+    ),
     json_: bool = typer.Option(False, "--json"),
 ) -> None:
     """Learn a PDFA from a trace file."""
@@ -97,6 +103,15 @@ def learn(
         check_output_file(dot.with_suffix(".png"), "picture", PNG)
     if not 0.0 <= holdout < 1.0:
         fail(f"--holdout must be in [0, 1), got {holdout}")
+    sat = None
+    if conflicts is not None:
+        if algo is not Algo.dfasat:
+            fail(f"--conflicts is dfasat's solver budget; --algo {algo.value} has none")
+        if conflicts < 1:
+            fail(f"--conflicts must be >= 1, got {conflicts}")
+        from automata import SatConfig
+
+        sat = SatConfig(conflicts=conflicts)
     every, accepted = _read_labelled(traces, fmt)
     data = [t for t, a in zip(every, accepted) if a]
     negatives = [t for t, a in zip(every, accepted) if not a] if algo in NEGATIVE else None
@@ -116,7 +131,7 @@ def learn(
     try:
         # the number learned with (what auto chose), reported; edsm and dfasat have none
         chosen = eps_value if algo in PARAMETERLESS else resolve_eps(data, algo, eps_value)
-        A = learn_pdfa(data, algo=algo, eps=chosen, rejected=negatives)
+        A = learn_pdfa(data, algo=algo, eps=chosen, rejected=negatives, sat=sat)
     except ValueError as e:
         fail(f"{traces}: {e}")
     secs = time.perf_counter() - t0
@@ -130,6 +145,7 @@ def learn(
         "n_traces": len(data),
         "rejected_set_aside": rejected,
         "rejected_learned_from": len(negatives or ()),
+        "conflicts": conflicts,
         "learn_seconds": secs,
         **summary(A, 3),
     }

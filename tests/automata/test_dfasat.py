@@ -145,6 +145,26 @@ def test_when_the_budget_runs_out_it_is_edsm(caplog):
     assert np.array_equal(a.delta, b.delta) and np.array_equal(a.P, b.P) and np.array_equal(a.F, b.F)
 
 
+def test_learn_pdfa_takes_the_solvers_bounds():
+    """``learn_pdfa(..., sat=SatConfig(...))`` reaches dfasat: one conflict per call on the
+    10-state target gives EDSM's PDFA (17 states), the default budget the 10-state DFA; the other
+    learners refuse ``sat``."""
+    from labelled import make_problem
+    from study_negatives import suite
+
+    p = make_problem({s.name: s for s in suite()}["pdfa-10x4-s2"], n_train=1000)
+    acc, rej = p.train_accepted, p.train_rejected
+    low = learn_pdfa(acc, "dfasat", rejected=rej, sat=SatConfig(conflicts=1))
+    e = learn_pdfa(acc, "edsm", rejected=rej)
+    assert low.n_states == e.n_states == 17
+    assert np.array_equal(low.delta, e.delta) and np.array_equal(low.P, e.P) and np.array_equal(low.F, e.F)
+    assert learn_pdfa(acc, "dfasat", rejected=rej, sat=SatConfig(conflicts=20_000)).n_states == 10
+    with pytest.raises(ValueError, match=r"sat \(.*\) is for dfasat, not edsm"):
+        learn_pdfa(acc, "edsm", rejected=rej, sat=SatConfig())
+    with pytest.raises(ValueError, match=r"must be an automata\.dfasat\.SatConfig"):
+        learn_pdfa(acc, "dfasat", rejected=rej, sat={"conflicts": 5})
+
+
 def test_same_data_same_result_and_bad_input():
     acc, rej = random_labelled(5)
     a, b = learn_pdfa(acc, "dfasat", rejected=rej), learn_pdfa(acc, "dfasat", rejected=rej)

@@ -149,3 +149,54 @@ def test_json_reports_the_eps_that_auto_chose(tmp_path):
     chosen = select_eps(traces, k=5).chosen
     assert info["eps_requested"] == "auto" and info["eps"] == chosen
     assert isomorphic(PDFA.load(out), learn_pdfa(traces, eps=chosen))
+
+
+def test_conflicts_sets_dfasats_budget_and_says_when_it_runs_out(tmp_path):
+    """--conflicts 1 on the 10-state target of the known-target study: dfasat runs out, returns
+    EDSM's 17 states and warns on stderr; the default budget learns 10 states. --conflicts with
+    another learner, or below 1, is one error line and writes nothing."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+    from labelled import make_problem
+    from study_negatives import suite
+
+    p = make_problem({s.name: s for s in suite()}["pdfa-10x4-s2"], n_train=1000)
+    f = tmp_path / "t.abbadingo"
+    rows = [(1, t) for t in p.train_accepted] + [(0, t) for t in p.train_rejected]
+    f.write_text(f"{len(rows)} 4\n" + "".join(" ".join([str(a), str(len(t)), *t]) + "\n" for a, t in rows))
+    lfd = str(Path(sys.executable).with_name("lfd"))
+    out = tmp_path / "s.json"
+    states = {}
+    for budget in ("1", "20000"):
+        cmd = [
+            lfd,
+            "spec",
+            "learn",
+            str(f),
+            "--algo",
+            "dfasat",
+            "--conflicts",
+            budget,
+            "--out",
+            str(out),
+            "--json",
+        ]
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        info = json.loads(r.stdout)
+        assert info["conflicts"] == int(budget)
+        states[budget] = info["n_states"]
+        ran_out = f"budget ({budget} conflicts) ran out" in r.stderr
+        assert ran_out == (budget == "1"), r.stderr
+    assert states == {"1": 17, "20000": 10}
+    for algo, budget, needle in (("edsm", "5", "--algo edsm has none"), ("dfasat", "0", "must be >= 1")):
+        out2 = tmp_path / f"{algo}{budget}.json"
+        r = runner.invoke(
+            app, ["spec", "learn", str(f), "--algo", algo, "--conflicts", budget, "--out", str(out2)]
+        )
+        lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+        assert r.exit_code == 2 and len(lines) == 1 and needle in lines[0], r.stderr
+        assert not out2.exists()

@@ -49,7 +49,7 @@ from itertools import chain
 import numpy as np
 
 from automata.fpta import fpta_from_codes, sorted_alphabet
-from automata.learn import Algo, check_eps, learn_fpta, learn_pdfa
+from automata.learn import PARAMETERLESS, Algo, check_eps, learn_fpta, learn_pdfa
 from automata.merging import TooManyStates
 from automata.smoothing import SmoothedPDFA, Smoothing
 
@@ -197,6 +197,8 @@ def select_eps(
     from automata import kernels
 
     algo = Algo(algo)
+    if algo in PARAMETERLESS:
+        raise ValueError(f"{algo.value} has no parameter to select")
     smoothing = smoothing or Smoothing()
     traces = [t if isinstance(t, list) else list(t) for t in traces]
     n = len(traces)

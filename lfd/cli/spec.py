@@ -351,6 +351,8 @@ def select(
     symbol of the traces, for every value of the learner's grid (on these traces only)."""
     from automata import select_eps
 
+    if algo in PARAMETERLESS:
+        fail(f"--algo {algo.value} has no parameter to select (spec select is for the learners with --eps)")
     every, accepted = _read_labelled(traces, fmt)
     data = [t for t, a in zip(every, accepted) if a]
     if len(data) < k:

@@ -129,6 +129,8 @@ def test_choice_rule():
         (dict(grid=()), "empty grid"),
         (dict(grid=(3.0,)), r"\(0, 2\]"),
         (dict(patience=0), "patience"),
+        (dict(algo="edsm"), "edsm has no parameter to select"),
+        (dict(algo="dfasat"), "dfasat has no parameter to select"),
     ],
 )
 def test_bad_arguments(train, kwargs, match):

@@ -200,3 +200,13 @@ def test_conflicts_sets_dfasats_budget_and_says_when_it_runs_out(tmp_path):
         lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
         assert r.exit_code == 2 and len(lines) == 1 and needle in lines[0], r.stderr
         assert not out2.exists()
+
+
+@pytest.mark.parametrize("algo", ["edsm", "dfasat"])
+def test_select_refuses_learners_without_a_parameter(tmp_path, algo):
+    p = tmp_path / "t.abbadingo"
+    p.write_text("6 2\n1 1 a\n1 2 a a\n1 4 a a a a\n1 5 a a a a a\n0 3 a a a\n0 1 b\n")
+    r = runner.invoke(app, ["spec", "select", str(p), "--algo", algo, "--k", "2"])
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.exit_code == 2 and len(lines) == 1 and f"--algo {algo} has no parameter to select" in lines[0]
+    assert "Traceback" not in r.output

@@ -36,7 +36,15 @@ of ``bench/study_negatives.py`` this took 66.3 s in all at 1,000 traces per labe
 ``make bench BENCH=dfasat``, the two side by side). Both gave DFAs of the same sizes, except on
 one target at 1,000, where the incremental solver proved 16 states the smallest and a new solver
 per round ran out of conflicts at 16. :func:`consistent_dfa` asks the solver alone for a DFA of
-a given size.
+a given size, and :func:`consistent_dfas` for every one (below).
+
+**Every consistent DFA of a size** (:func:`consistent_dfas`). What the PDFA of a DFA depends on
+is the DFA's part that accepted traces take (:func:`automata.edsm.pdfa_on_dfa`): two DFAs that
+agree there give the same PDFA. So each DFA the solver finds (consistent with every trace) is
+blocked by one clause, "not all of the transitions accepted traces take in it", and the solver
+is asked again, on the same encoding and with more counter-example rounds where needed, until it
+proves that none is left. A permutation of the colours outside the clique is blocked on its
+own, so one DFA may take a few calls.
 
 **Its bounds.** Each call of the solver may use ``conflicts`` conflicts (deterministic, unlike a
 time limit). If one call exhausts them, the result is EDSM's DFA, with a warning: going on with
@@ -264,7 +272,23 @@ class _Encoding:
         delta[colour[par][on], a[on]] = colour[child][on]
         accept = np.zeros(self.k, dtype=bool)
         accept[colour[nodes[self.lab[nodes] == 1]]] = True  # the solver's z, where accepting nodes are
-        return True, *_canonical(delta, accept, int(colour[0]))
+        delta, accept, self.raw = _canonical(delta, accept, int(colour[0]))  # raw: the solver's colours
+        return True, delta, accept
+
+    def block(self, delta: np.ndarray) -> bool:
+        """Exclude every model whose DFA takes, in the solver's colours, all the transitions that
+        accepted traces take in ``delta`` (the last model's DFA, consistent with every trace).
+        Returns False when accepted traces take no transition (then every model is that DFA)."""
+        state = run_tree(self.fpta, delta)
+        child = np.flatnonzero(self.live[1:]) + 1  # on an accepted trace, so is the parent
+        used = np.unique(
+            np.stack([state[self.fpta.parent[child]], self.fpta.sym[child], state[child]], 1), axis=0
+        )
+        if not len(used):
+            return False
+        r = self.raw
+        self.solver.add_clause([-int(self._y(a, r[q], r[t])) for q, a, t in used.tolist()])
+        return True
 
     def close(self) -> None:
         self.solver.delete()
@@ -281,7 +305,7 @@ def _canonical(delta: np.ndarray, accept: np.ndarray, q0: int) -> tuple[np.ndarr
                 order.append(t)
     perm = np.full(len(delta) + 1, -1, dtype=np.int64)  # perm[-1] = -1 keeps "no transition"
     perm[order] = np.arange(len(order))
-    return perm[delta[order]], accept[order]
+    return perm[delta[order]], accept[order], np.asarray(order, dtype=np.int64)
 
 
 def _wrong(fpta: FPTA, lab: np.ndarray, delta: np.ndarray, accept: np.ndarray) -> np.ndarray:
@@ -353,6 +377,76 @@ def consistent_dfa(
     clique = greedy_clique(fpta, cfg.clique_scan)
     ok, delta, *_ = _fit(fpta, lab, clique, n_states, _start(fpta, lab, clique, cfg), cfg)
     return ok, delta
+
+
+def accepted_part(fpta: FPTA, delta: np.ndarray) -> np.ndarray:
+    """``delta`` restricted to the transitions accepted traces take, its states renumbered
+    breadth-first from state 0 (symbols in order) and those no accepted trace reaches dropped: what
+    :func:`automata.edsm.pdfa_on_dfa` builds on, the same for two DFAs exactly when their PDFAs are."""
+    state = run_tree(fpta, delta)
+    child = np.flatnonzero(fpta.count[1:] > 0) + 1
+    part = np.full_like(delta, -1)
+    part[state[fpta.parent[child]], fpta.sym[child]] = state[child]
+    return _canonical(part, np.zeros(len(delta), dtype=bool), 0)[0]
+
+
+def consistent_dfas(
+    fpta: FPTA, n_states: int, config: SatConfig | None = None, limit: int = 100
+) -> tuple[list[np.ndarray], str]:
+    """Every DFA of at most ``n_states`` states consistent with a labelled prefix tree, told apart
+    by the part accepted traces take (module docstring, "Every consistent DFA of a size").
+
+    Args:
+        fpta: from ``build_fpta(accepted, rejected)``.
+        n_states: the size, >= 1.
+        config: the bounds (:class:`SatConfig`; its ``conflicts`` per call of the solver).
+        limit: stop after this many DFAs, >= 1.
+
+    Returns:
+        ``(parts, status)``: ``parts`` the DFAs found, each as :func:`accepted_part` gives it
+        (``[k', |Sigma|]``, -1: no transition, state 0 initial), in the order found; ``status``
+        ``"complete"`` when the solver proved that no other exists, ``"limit"`` when ``limit`` were
+        found first, ``"budget"`` when a call ran out of conflicts (more may exist).
+    """
+    for name, v in (("n_states", n_states), ("limit", limit)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise ValueError(f"{name} must be an int >= 1, got {v!r}")
+    cfg = config or SatConfig()
+    lab = _labels(fpta)
+    clique = greedy_clique(fpta, cfg.clique_scan)
+    if n_states < len(clique):
+        return [], "complete"
+    enc = _Encoding(fpta, lab, clique, n_states)
+    chosen = _start(fpta, lab, clique, cfg)
+    parts: list[np.ndarray] = []
+    seen: set[bytes] = set()
+    try:
+        enc.add(_closure(fpta, chosen))
+        while True:
+            ok, delta, accept = enc.solve(cfg.conflicts)
+            if ok is None:
+                return parts, "budget"
+            if not ok:
+                return parts, "complete"
+            wrong = _wrong(fpta, lab, delta, accept)
+            if wrong.size:  # a counter-example round; the nodes it adds were not encoded
+                chosen = np.concatenate([chosen, *(wrong[lab[wrong] == v][: cfg.add] for v in (1, 2))])
+                before = enc.n_encoded
+                enc.add(_closure(fpta, chosen))
+                if enc.n_encoded == before:
+                    raise RuntimeError("dfasat: a round encoded no new node")
+                continue
+            part = accepted_part(fpta, delta)
+            key = part.tobytes() + str(part.shape).encode()
+            if key not in seen:
+                seen.add(key)
+                parts.append(part)
+                if len(parts) >= limit:
+                    return parts, "limit"
+            if not enc.block(delta):
+                return parts, "complete"
+    finally:
+        enc.close()
 
 
 def dfasat_dfa(fpta: FPTA, config: SatConfig | None = None) -> SatResult:

@@ -52,12 +52,15 @@ the transitions the training traces take and the stops accepted ones make. A lea
 other states, or guesses beyond the data, may do better or worse.
 
 **Whether the data single the target out** (:func:`rival`): the solver alone
-(:func:`automata.dfasat.consistent_dfa`) asked for a DFA with at most the target's states that
-is consistent with every training trace. The target is one, so the answer is a DFA or a budget
-that ran out. A DFA found that misses the check is a rival: as small as the target, as
-consistent with the data, and wrong on held-out traces. Where one exists, a learner that only
-keeps to the data and prefers fewer states (``dfasat``'s Occam choice) is not sure to find the
-target, whatever its search; a rival that meets the check settles nothing (it may be the target).
+(:func:`automata.dfasat.consistent_dfas`) asked for the DFAs with at most the target's states
+that are consistent with every training trace, up to a number of them, told apart by the part
+accepted traces take (what the PDFA is built on). The target is one, so the answer is one DFA
+or more, or a budget that ran out; when the solver proves that none is left, the list is all of
+them. A DFA found that misses the check is a rival: as small as the target, as consistent with
+the data, and wrong on held-out traces. Where one exists, a learner that only keeps to the data
+and prefers fewer states (``dfasat``'s Occam choice) is not sure to find the target, whatever
+its search; DFAs that all meet the check settle nothing unless the list is complete (one of
+them is the target).
 """
 
 from __future__ import annotations
@@ -294,34 +297,39 @@ def ceiling(prob: Problem) -> dict:
     return out
 
 
-def rival_pdfa(prob: Problem, conflicts: int = 1_000_000) -> PDFA | None:
-    """A DFA with at most the target's states consistent with the training traces (module
-    docstring, "Whether the data single the target out"), as the PDFA of
-    :func:`automata.edsm.pdfa_on_dfa` (the accepted traces' support and frequencies on it, as
-    ``dfasat`` gives); None when a solver call used ``conflicts`` conflicts."""
+def rival_pdfas(prob: Problem, conflicts: int = 1_000_000, limit: int = 1) -> tuple[list[PDFA], str]:
+    """DFAs with at most the target's states consistent with the training traces (module
+    docstring, "Whether the data single the target out"; :func:`automata.dfasat.consistent_dfas`),
+    up to ``limit``, each as the PDFA of :func:`automata.edsm.pdfa_on_dfa` (the accepted traces'
+    support and frequencies on it, as ``dfasat`` gives). Returns ``(pdfas, status)``, ``status``
+    ``complete`` (no other exists), ``limit`` or ``budget`` (a solver call used ``conflicts``
+    conflicts)."""
     from automata import build_fpta
-    from automata.dfasat import SatConfig, consistent_dfa
+    from automata.dfasat import SatConfig, consistent_dfas
     from automata.edsm import pdfa_on_dfa
 
     fpta = build_fpta(prob.train_accepted, prob.train_rejected)
-    ok, delta = consistent_dfa(fpta, prob.target.n_states, SatConfig(conflicts=conflicts))
-    if ok is False:  # the target itself is consistent with its own traces
+    parts, status = consistent_dfas(fpta, prob.target.n_states, SatConfig(conflicts=conflicts), limit)
+    if status == "complete" and not parts:  # the target itself is consistent with its own traces
         raise RuntimeError(f"{prob.spec.name}: no DFA of the target's size fits its traces")
-    return None if ok is None else pdfa_on_dfa(fpta, delta, prob.target.alphabet)
+    return [pdfa_on_dfa(fpta, d, prob.target.alphabet) for d in parts], status
 
 
-def rival(prob: Problem, conflicts: int = 1_000_000) -> dict:
-    """:func:`rival_pdfa` scored like the learners: ``{"status", "states", "accepted_rate",
-    "rejected_rate", "bcr", "delta"}``, ``status`` ``found`` or ``budget`` (the rest None);
-    ``delta`` the rival's transitions as lists (``[q][a]``, symbols in the target's order, -1:
-    none), so that it can be checked without the solver."""
-    model = rival_pdfa(prob, conflicts)
-    if model is None:
-        return dict.fromkeys(("states", "accepted_rate", "rejected_rate", "bcr", "delta"), None) | {
-            "status": "budget"
-        }
-    score = rates(pdfa_accepts(model, prob.test_accepted), pdfa_accepts(model, prob.test_rejected))
-    return {"status": "found", "states": model.n_states, **score, "delta": model.delta.tolist()}
+def rival(prob: Problem, conflicts: int = 1_000_000, limit: int = 1) -> dict:
+    """:func:`rival_pdfas` scored like the learners: ``{"status", "dfas", "missing_check",
+    "states", "accepted_rate", "rejected_rate", "bcr", "delta"}``: ``dfas`` how many were found,
+    ``missing_check`` how many of them miss the issue's check (< 99% of the held-out accepted or
+    rejected traces), and the rest of the first that misses it, else of the first found (None
+    when none was); ``delta`` its transitions as lists (``[q][a]``, symbols in the target's order,
+    -1: none), so that it can be checked without the solver."""
+    models, status = rival_pdfas(prob, conflicts, limit)
+    scores = [rates(pdfa_accepts(m, prob.test_accepted), pdfa_accepts(m, prob.test_rejected)) for m in models]
+    missing = [i for i, s in enumerate(scores) if min(s["accepted_rate"], s["rejected_rate"]) < 0.99]
+    row = {"status": status, "dfas": len(models), "missing_check": len(missing)}
+    if not models:
+        return row | dict.fromkeys(("states", "accepted_rate", "rejected_rate", "bcr", "delta"))
+    i = missing[0] if missing else 0
+    return row | {"states": models[i].n_states, **scores[i], "delta": models[i].delta.tolist()}
 
 
 def pdfa_accepts(model: PDFA, traces: list[list[str]]) -> np.ndarray:

@@ -228,11 +228,11 @@ def unknown_targets(names) -> str | None:
 
 
 def rivals(
-    names=RIVAL_TARGETS, n_train: int = 1000, conflicts: int = 1_000_000, out: Path = OUT
+    names=RIVAL_TARGETS, n_train: int = 1000, conflicts: int = 1_000_000, out: Path = OUT, limit: int = 1
 ) -> list[dict]:
-    """For each target, a consistent DFA with at most its states (:func:`labelled.rival`), scored
-    on the held-out traces. Writes ``rivals.json`` in ``out`` (atomically, after each target, so
-    an interrupted run keeps what it found)."""
+    """For each target, up to ``limit`` consistent DFAs with at most its states
+    (:func:`labelled.rival`), scored on the held-out traces. Writes ``rivals.json`` in ``out``
+    (atomically, after each target, so an interrupted run keeps what it found)."""
     specs = {s.name: s for s in suite()}
     if problem := unknown_targets(names):
         raise ValueError(problem)
@@ -241,23 +241,29 @@ def rivals(
     for name in names:
         prob = make_problem(specs[name], n_train)
         t0 = time.perf_counter()
-        r = rival(prob, conflicts)
+        r = rival(prob, conflicts, limit)
         row = {
             "target": name,
             "target_states": prob.target.n_states,
             "n_train": n_train,
             "conflicts": conflicts,
+            "limit": limit,
             **r,
-            # the issue's check on the rival (None: no DFA found)
-            "check": min(r["accepted_rate"], r["rejected_rate"]) >= 0.99 if r["status"] == "found" else None,
+            # the issue's check on the DFA shown (None: no DFA found)
+            "check": min(r["accepted_rate"], r["rejected_rate"]) >= 0.99 if r["dfas"] else None,
             "seconds": round(time.perf_counter() - t0, 1),
         }
         rows.append(row)
-        score = (
-            f"{row['states']} states, accepted {row['accepted_rate']:.3f} rejected {row['rejected_rate']:.3f}"
-            + ("  check" if row["check"] else "  misses the check: a rival")
-            if r["status"] == "found"
-            else f"the budget ran out ({conflicts:,} conflicts per call)"
+        listed = {
+            "complete": "all of them",
+            "limit": f"stopped at --limit {limit}",
+            "budget": f"then the budget ran out ({conflicts:,} conflicts per call)",
+        }[r["status"]]
+        score = f"{r['dfas']} DFAs ({listed}), {r['missing_check']} miss the check" + (
+            f"; {'the first that misses' if r['missing_check'] else 'the first'}: {row['states']} states, "
+            f"accepted {row['accepted_rate']:.3f} rejected {row['rejected_rate']:.3f}"
+            if r["dfas"]
+            else ""
         )
         print(
             f"{name:>14} N={n_train} ({row['target_states']} states): {score}; {row['seconds']} s", flush=True
@@ -410,10 +416,11 @@ if __name__ == "__main__":
         "--rivals",
         nargs="*",
         metavar="TARGET",
-        help="a consistent DFA of at most each target's size, by the solver alone (default: the "
-        "covered targets missed at 1,000); with --n-train (first value) and --conflicts",
+        help="the consistent DFAs of at most each target's size, by the solver alone (default: the "
+        "covered targets missed at 1,000); with --n-train (first value), --conflicts and --limit",
     )
     ap.add_argument("--conflicts", type=int, default=1_000_000, help="(--rivals) per solver call")
+    ap.add_argument("--limit", type=int, default=1, help="(--rivals) how many DFAs to list at most")
     ap.add_argument(
         "--eps",
         nargs="+",
@@ -427,9 +434,9 @@ if __name__ == "__main__":
         names = tuple(a.rivals) or RIVAL_TARGETS
         if problem := unknown_targets(names):
             ap.error(problem)
-        if a.conflicts < 1 or not 1 <= a.n_train[0] <= 10_000:
-            ap.error("--conflicts must be >= 1 and --n-train in 1..10000")
-        rivals(names, a.n_train[0], a.conflicts, Path(a.out))
+        if a.conflicts < 1 or a.limit < 1 or not 1 <= a.n_train[0] <= 10_000:
+            ap.error("--conflicts and --limit must be >= 1 and --n-train in 1..10000")
+        rivals(names, a.n_train[0], a.conflicts, Path(a.out), a.limit)
     elif a.compare:
         compare(tuple(e if e == "auto" else float(e) for e in a.eps), Path(a.out))
     elif a.gridworld:

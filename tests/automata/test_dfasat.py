@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from automata import Algo, build_fpta, learn_pdfa
-from automata.dfasat import SatConfig, consistent_dfa, dfasat, dfasat_dfa, greedy_clique
+from automata.dfasat import SatConfig, consistent_dfa, consistent_dfas, dfasat, dfasat_dfa, greedy_clique
 from automata.edsm import edsm, edsm_dfa
 from tests.automata.test_edsm import _target, random_labelled
 
@@ -214,6 +214,65 @@ def test_consistent_dfa_answers_as_brute_force(seed):
             assert delta.shape[0] <= n and _consistent(acc, rej, list(f.alphabet), delta)
         else:
             assert delta is None
+
+
+def _prefix_classes(delta, alphabet, acc) -> frozenset:
+    """The accepted traces' prefixes grouped by the state ``delta`` takes them to: two DFAs
+    have the same part that accepted traces take exactly when these are the same."""
+    groups: dict[int, set] = {}
+    for w in {tuple(t[:i]) for t in acc for i in range(len(t) + 1)}:
+        groups.setdefault(dfa_end(delta, alphabet, w), set()).add(w)
+    return frozenset(frozenset(g) for g in groups.values())
+
+
+def test_consistent_dfas_are_every_consistent_dfa():
+    """On few traces (so that many DFAs fit), for every size up to 3: the DFAs listed are
+    distinct, and they are, up to the part accepted traces take, every DFA brute force finds
+    consistent; the list is complete, with the default and the stingy rounds."""
+    most = 0
+    for seed in range(12):
+        dfa = _target(seed, n=3, k=2)
+        rng = np.random.default_rng(seed)
+        words = sorted({tuple(rng.choice(dfa.alphabet, size=int(rng.integers(0, 5)))) for _ in range(8)})
+        acc = [list(w) for w in words if dfa.accepts(list(w))]
+        rej = [list(w) for w in words if not dfa.accepts(list(w))]
+        if not acc or not rej:
+            continue
+        f = build_fpta(acc, rej)
+        al = list(f.alphabet)
+        for n in (1, 2, 3):
+            brute = set()
+            for d in itertools.product(range(-1, n), repeat=n * len(al)):
+                delta = np.asarray(d).reshape(n, len(al))
+                if _consistent(acc, rej, al, delta):
+                    brute.add(_prefix_classes(delta, al, acc))
+            for config in (None, STINGY):
+                parts, status = consistent_dfas(f, n, config, limit=10_000)
+                got = [_prefix_classes(p, al, acc) for p in parts]
+                assert status == "complete" and len(set(got)) == len(got) and set(got) == brute, (seed, n)
+                assert all(_consistent(acc, rej, al, p) and len(p) <= n for p in parts)
+            most = max(most, len(brute))
+    assert most >= 5  # some problem admits several DFAs, so the blocking is exercised
+
+
+def test_consistent_dfas_limit_budget_and_bad_input():
+    """On the 10-state target at 1,000: the first DFA listed is consistent_dfa's (the same
+    search), ``limit`` stops the list, one conflict per call runs out."""
+    from labelled import make_problem
+    from study_negatives import suite
+
+    from automata.dfasat import accepted_part
+
+    p = make_problem({s.name: s for s in suite()}["pdfa-10x4-s2"], n_train=1000)
+    f = build_fpta(p.train_accepted, p.train_rejected)
+    parts, status = consistent_dfas(f, 10, limit=3)
+    assert status == "limit" and len(parts) == 3
+    assert np.array_equal(parts[0], accepted_part(f, consistent_dfa(f, 10)[1]))
+    assert consistent_dfas(f, 10, SatConfig(conflicts=1)) == ([], "budget")
+    assert consistent_dfas(f, len(greedy_clique(f)) - 1) == ([], "complete")
+    for kwargs in (dict(n_states=0), dict(n_states=10, limit=0), dict(n_states=10, limit=True)):
+        with pytest.raises(ValueError, match="must be an int >= 1"):
+            consistent_dfas(f, **kwargs)
 
 
 def test_consistent_dfa_budget_and_bad_input():

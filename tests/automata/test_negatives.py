@@ -336,23 +336,36 @@ def test_ceiling_support_is_edsm_pdfa_on_the_target():
     assert min(seen) < 1  # so that the comparison above is not only of ones
 
 
-def test_rival_is_consistent_and_no_larger_than_the_target():
-    """labelled.rival_pdfa: a DFA with at most the target's states that gives every accepted
+def test_rivals_are_consistent_and_no_larger_than_the_target():
+    """labelled.rival_pdfas: DFAs with at most the target's states that give every accepted
     training trace probability > 0 and every rejected one 0 (on generated problems of both kinds),
-    and rival's status when a solver call runs out of conflicts."""
-    from labelled import LabelledSpec, make_problem, pdfa_accepts, rival, rival_pdfa
+    and rival's row: the counts, the first DFA that misses the check (else the first), and the
+    status when a solver call runs out of conflicts."""
+    from labelled import LabelledSpec, make_problem, pdfa_accepts, rates, rival, rival_pdfas
 
     for seed, (kind, n, k) in enumerate([("dfa", 8, 3), ("pdfa", 10, 4)]):
         p = make_problem(LabelledSpec("t", kind, n, k, 0.4, seed=seed), n_train=200, n_test=100, capacity=300)
-        model = rival_pdfa(p)
-        assert model.n_states <= p.target.n_states
-        assert pdfa_accepts(model, p.train_accepted).all() and not pdfa_accepts(model, p.train_rejected).any()
-        r = rival(p)
-        assert r["status"] == "found" and r["states"] == model.n_states and r["delta"] == model.delta.tolist()
-        assert r["accepted_rate"] == pdfa_accepts(model, p.test_accepted).mean()
+        models, status = rival_pdfas(p, limit=50)
+        assert models and status in ("complete", "limit")
+        for model in models:
+            assert model.n_states <= p.target.n_states
+            assert (
+                pdfa_accepts(model, p.train_accepted).all()
+                and not pdfa_accepts(model, p.train_rejected).any()
+            )
+        scores = [rates(pdfa_accepts(m, p.test_accepted), pdfa_accepts(m, p.test_rejected)) for m in models]
+        miss = [i for i, s in enumerate(scores) if min(s["accepted_rate"], s["rejected_rate"]) < 0.99]
+        r = rival(p, limit=50)
+        assert (r["status"], r["dfas"], r["missing_check"]) == (status, len(models), len(miss))
+        shown = models[miss[0] if miss else 0]
+        assert r["states"] == shown.n_states and r["delta"] == shown.delta.tolist()
+        assert r["accepted_rate"] == pdfa_accepts(shown, p.test_accepted).mean()
+        assert rival(p)["dfas"] == 1 and np.array_equal(rival_pdfas(p)[0][0].delta, models[0].delta)
     p = make_problem(LabelledSpec("t", "dfa", 20, 4, 0.5, seed=0), n_train=300, n_test=100, capacity=300)
     assert rival(p, conflicts=1) == {
         "status": "budget",
+        "dfas": 0,
+        "missing_check": 0,
         "states": None,
         "accepted_rate": None,
         "rejected_rate": None,

@@ -53,14 +53,24 @@ def planning_spec(base: PDFA, spec: str, smooth: float, labels) -> PDFA:
     return pdfa.with_unseen(labels, smooth) if smooth > 0 else pdfa
 
 
-def learn_stuttered(traces, mdp, rho: float, algo: Algo = Algo.alergia, eps: float = 0.05) -> PDFA:
-    """A PDFA of the order of the labels: learned from ``traces`` with repeated labels collapsed
-    (:func:`automata.collapse_repeats`), then every non-terminal label of ``mdp`` may repeat with
-    probability ``rho`` (:meth:`automata.PDFA.with_stutter`; a terminal label ends the episode)."""
+def learn_stuttered(
+    traces, mdp, rho: float, algo: Algo = Algo.alergia, eps: float | str | None = 0.05, rejected=None
+) -> PDFA:
+    """A PDFA of the order of the labels: learned from ``traces`` (and ``rejected``, for the
+    learners of rejected traces) with repeated labels collapsed (:func:`automata.collapse_repeats`),
+    then every non-terminal label of ``mdp`` may repeat with probability ``rho``
+    (:meth:`automata.PDFA.with_stutter`; a terminal label ends the episode). A trace has probability
+    0 exactly when its collapsed form has, so every rejected trace gets 0; ``eps`` is ignored for
+    ``edsm`` and ``dfasat``, which have none."""
     from automata import collapse_repeats
 
     terminal = {mdp.labels[i] for i in np.unique(mdp.label_of[mdp.terminal])}
-    pdfa = learn_pdfa([collapse_repeats(t) for t in traces], algo=algo, eps=eps)
+    pdfa = learn_pdfa(
+        [collapse_repeats(t) for t in traces],
+        algo=algo,
+        eps=None if algo in PARAMETERLESS else eps,
+        rejected=[collapse_repeats(t) for t in rejected] if rejected else None,
+    )
     return pdfa.with_stutter(rho, [x for x in pdfa.alphabet if x not in terminal])
 
 
@@ -226,7 +236,9 @@ class Synthesis(Learner):
         if config.spec == "universal":
             base = universal(sorted({x for t in traces for x in t})).to_pdfa()
         elif config.spec == "learned" and config.stutter > 0:
-            base = learn_stuttered(traces, env.mdp(), config.stutter, algo=config.algo, eps=config.eps)
+            base = learn_stuttered(
+                traces, env.mdp(), config.stutter, algo=config.algo, eps=config.eps, rejected=rejected
+            )
         elif config.spec == "learned":
             eps = None if config.algo in PARAMETERLESS else config.eps  # EDSM and DFASAT have none
             base = learn_pdfa(traces, algo=config.algo, eps=eps, rejected=rejected or None)

@@ -94,6 +94,20 @@ def test_lava_is_unsafe_for_the_combined_spec_and_unseen_for_the_smoothed_one(tr
     assert smoothed.prob(via_a) > 0 and combined.prob(via_a) > 0
 
 
+@pytest.mark.parametrize("method", ["synthesis-reach-negatives", "synthesis-reach-edsm"])
+def test_stuttered_spec_learns_from_the_failures_too(tmp_path, oracle_demos, oracle_failures, method):
+    """With ``stutter`` (labels collapsed, then repeated) the learners of rejected traces still
+    learn from the failures: ``lava`` is in the spec's alphabet (seen and forbidden, not unseen),
+    every failure has probability 0 and every demonstration > 0; ``eps`` is ignored by EDSM."""
+    demos = oracle_demos.concat(oracle_failures)
+    res = lfd.train(method, demos, seed=0, out=tmp_path, eval_episodes=5, eps=EPS, stutter=0.5)
+    spec = lfd.learners.get(method).learner().spec(tmp_path)
+    assert res.info["rejected_traces_learned_from"] == 50
+    assert "lava" in spec.alphabet
+    assert np.isneginf(spec.log_prob(oracle_failures.labels)).all()
+    assert np.isfinite(spec.log_prob(oracle_demos.labels)).all()
+
+
 def test_both_needs_the_negative_learner():
     from lfd.learners.synthesis import SynthesisConfig
 

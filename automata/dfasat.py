@@ -70,6 +70,10 @@ from automata.pdfa import PDFA
 log = logging.getLogger(__name__)
 
 
+#: The largest conflict budget per call (the solver's C long).
+MAX_CONFLICTS = 2**63 - 1
+
+
 @dataclass(frozen=True)
 class SatConfig:
     """Settings of :func:`dfasat` (module docstring).
@@ -78,7 +82,8 @@ class SatConfig:
         start: the shallowest accepting and the shallowest rejecting nodes (of each label) in the
             first subset.
         add: per round, how many of the nodes of each label that the last DFA got wrong join it.
-        conflicts: the solver's conflict budget per call; beyond it, EDSM's DFA.
+        conflicts: the solver's conflict budget per call; beyond it, EDSM's DFA. At most
+            :data:`MAX_CONFLICTS` (the solver takes a C long).
         clique_scan: the first (breadth-first) tree nodes the greedy clique is drawn from.
         incremental: the rounds at one size share one solver (module docstring); False gives
             each round a new solver with every node so far (kept for
@@ -92,6 +97,8 @@ class SatConfig:
     incremental: bool = True
 
     def __post_init__(self) -> None:
+        if isinstance(self.conflicts, int) and self.conflicts > MAX_CONFLICTS:
+            raise ValueError(f"SatConfig.conflicts must be at most {MAX_CONFLICTS}, got {self.conflicts}")
         if not isinstance(self.incremental, bool):
             raise ValueError(f"SatConfig.incremental must be a bool, got {self.incremental!r}")
         for name in ("start", "add", "conflicts", "clique_scan"):

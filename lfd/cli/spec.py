@@ -104,14 +104,15 @@ def learn(
     if not 0.0 <= holdout < 1.0:
         fail(f"--holdout must be in [0, 1), got {holdout}")
     sat = None
-    if conflicts is not None:
-        if algo is not Algo.dfasat:
-            fail(f"--conflicts is dfasat's solver budget; --algo {algo.value} has none")
-        if conflicts < 1:
-            fail(f"--conflicts must be >= 1, got {conflicts}")
+    if conflicts is not None and algo is not Algo.dfasat:
+        fail(f"--conflicts is dfasat's solver budget; --algo {algo.value} has none")
+    if algo is Algo.dfasat:
         from automata import SatConfig
+        from automata.dfasat import MAX_CONFLICTS
 
-        sat = SatConfig(conflicts=conflicts)
+        if conflicts is not None and not 1 <= conflicts <= MAX_CONFLICTS:
+            fail(f"--conflicts must be in 1..{MAX_CONFLICTS}, got {conflicts}")
+        sat = SatConfig() if conflicts is None else SatConfig(conflicts=conflicts)
     every, accepted = _read_labelled(traces, fmt)
     data = [t for t, a in zip(every, accepted) if a]
     negatives = [t for t, a in zip(every, accepted) if not a] if algo in NEGATIVE else None
@@ -145,7 +146,7 @@ def learn(
         "n_traces": len(data),
         "rejected_set_aside": rejected,
         "rejected_learned_from": len(negatives or ()),
-        "conflicts": conflicts,
+        "conflicts": sat.conflicts if sat else None,
         "learn_seconds": secs,
         **summary(A, 3),
     }

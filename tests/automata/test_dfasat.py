@@ -173,6 +173,8 @@ def test_same_data_same_result_and_bad_input():
         learn_pdfa(acc, Algo.dfasat, eps=0.05, rejected=rej)
     with pytest.raises(ValueError, match=r"SatConfig\.conflicts"):
         SatConfig(conflicts=0)
+    with pytest.raises(ValueError, match=r"SatConfig\.conflicts must be at most 9223372036854775807"):
+        SatConfig(conflicts=2**63)  # the solver takes a C long
 
 
 def test_without_rejected_traces_it_learns_one_state_and_says_so(caplog):

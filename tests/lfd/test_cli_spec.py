@@ -192,7 +192,17 @@ def test_conflicts_sets_dfasats_budget_and_says_when_it_runs_out(tmp_path):
         ran_out = f"budget ({budget} conflicts) ran out" in r.stderr
         assert ran_out == (budget == "1"), r.stderr
     assert states == {"1": 17, "20000": 10}
-    for algo, budget, needle in (("edsm", "5", "--algo edsm has none"), ("dfasat", "0", "must be >= 1")):
+    r = subprocess.run(
+        [lfd, "spec", "learn", str(f), "--algo", "dfasat", "--out", str(out), "--json"],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0 and json.loads(r.stdout)["conflicts"] == 20_000  # the default, reported
+    for algo, budget, needle in (
+        ("edsm", "5", "--algo edsm has none"),
+        ("dfasat", "0", "must be in 1..9223372036854775807"),
+        ("dfasat", str(2**63), "must be in 1..9223372036854775807"),
+    ):
         out2 = tmp_path / f"{algo}{budget}.json"
         r = runner.invoke(
             app, ["spec", "learn", str(f), "--algo", algo, "--conflicts", budget, "--out", str(out2)]

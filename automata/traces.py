@@ -146,7 +146,9 @@ def _bad_utf8(p: Path) -> tuple[int | None, bytes]:
 def _sniff(p: Path, fmt: TraceFormat, first: str) -> None:
     """Refuse a file whose first line is plainly another format than ``fmt``."""
     line = first.strip()
-    looks_json = line.startswith("[") and line.endswith("]")
+    looks_json = (line.startswith("[") and line.endswith("]")) or (
+        line.startswith("{") and line.endswith("}")
+    )
     parts = line.split()
     looks_abb = len(parts) == 2 and all(x.isdigit() for x in parts)
     hint = {

@@ -44,6 +44,8 @@ def record(
 
     if n < 1:
         fail(f"--n must be at least 1, got {n}")
+    if not 0.0 <= epsilon <= 1.0:  # typer's range lets nan through
+        fail(f"--epsilon must be in [0, 1], got {epsilon}")
     check_demos_out(out)
     names = _env_names(env)
     if len(names) > 1:

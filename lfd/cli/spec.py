@@ -99,6 +99,10 @@ def learn(
 
     check_output_file(out, "PDFA file", json_format_is("lfd-pdfa"))
     if dot is not None:
+        if dot.resolve() == out.resolve():
+            fail(f"--dot {dot}: is the --out file too; give the DOT file another name")
+        if dot.suffix.lower() == ".png":
+            fail(f"--dot {dot}: is the DOT text file (the PNG goes beside it); name it .dot")
         check_output_file(dot, "DOT file", DOT)
         check_output_file(dot.with_suffix(".png"), "picture", PNG)
     if not 0.0 <= holdout < 1.0:
@@ -288,6 +292,8 @@ def score(
     from automata.atomic import check_output_file
 
     if out is not None:
+        if out.resolve() in (traces.resolve(), spec.resolve()):
+            fail(f"--out {out}: is an input of this command; give another file")
         check_output_file(out, "score file", _looks_like_scores)
     A = _load(spec)
     data = _read(traces, fmt)
@@ -335,8 +341,10 @@ def score(
 
 
 def _looks_like_scores(p: Path) -> bool:
-    lines = p.read_text(encoding="utf-8").split()
-    return all(float(x) == float(x) or x == "nan" for x in lines[:20])
+    """One number per line, as ``spec score --out`` writes (an Abbadingo file's lines hold two
+    or more)."""
+    lines = p.read_text(encoding="utf-8").splitlines()[:20]
+    return all((len(ln.split()) == 1 and float(ln) == float(ln)) or ln.strip() == "nan" for ln in lines)
 
 
 @spec_app.command("select")
@@ -376,10 +384,10 @@ def select(
 def write(
     name: str = typer.Argument(..., help="no-lava-until-goal, or universal"),
     out: Path = typer.Option(..., "--out", help="the specification file (a DFA, JSON)"),
-    labels: str = typer.Option(
-        "empty,atGoal,lava",
+    labels: str | None = typer.Option(
+        None,
         "--labels",
-        help="the alphabet, comma-separated (or --traces FILE for the labels seen)",
+        help="the alphabet, comma-separated (default empty,atGoal,lava; or --traces FILE for the labels seen)",
     ),
     traces: Path | None = typer.Option(
         None, "--traces", help="use the labels of these traces' accepted ones"
@@ -394,11 +402,20 @@ def write(
     if name not in BUILTIN:
         fail(f"NAME must be one of {', '.join(BUILTIN)}, got {name!r}")
     check_output_file(out, "DFA file", json_format_is("lfd-dfa"))
+    if traces is not None and labels is not None:
+        fail("give --labels or --traces, not both")
     if traces is not None:
         every, accepted = _read_labelled(traces, None)
         alphabet = sorted({x for t, a in zip(every, accepted) if a for x in t})
+        if not alphabet:
+            fail(
+                f"{traces}: no accepted trace has a label ({sum(accepted)} accepted, "
+                f"{len(every) - sum(accepted)} rejected); there is no alphabet to write the spec over"
+            )
     else:
-        alphabet = [x for x in labels.split(",") if x]
+        alphabet = [x for x in ("empty,atGoal,lava" if labels is None else labels).split(",") if x]
+        if not alphabet:
+            fail(f"--labels: no label in {labels!r}")
     from automata.traces import check_symbol
 
     for x in alphabet:

@@ -176,6 +176,24 @@ def test_bad_output_paths_give_one_line(work, tmp_path, args):
         (("imitate", "gail", "{demos}", "--out", "{dir}/g", "--timesteps", "1000"), "less than one round"),
         (("spec", "learn", "{traces}", "--out", "{dir}/s.json", "--eps", "5"), "eps"),
         (("compare", "--tiny", "--seeds", "0", "--out", "{dir}/c"), "--seeds"),
+        (
+            (
+                "demos",
+                "record",
+                "oracle",
+                "--env",
+                ENV,
+                "-n",
+                "1",
+                "--failures",
+                "1",
+                "--epsilon",
+                "nan",
+                "--out",
+                "{dir}/d",
+            ),
+            "--epsilon must be in [0, 1], got nan",
+        ),
     ],
 )
 def test_bad_numbers_give_one_line(work, tmp_path, args, needle):
@@ -193,6 +211,9 @@ def test_a_format_mismatch_is_refused(work, tmp_path):
     txt = tmp_path / "traces.txt"
     txt.write_bytes((work / "traces.jsonl").read_bytes())
     one_error_line(run("spec", "learn", txt, "--out", tmp_path / "s.json"), "looks like JSON Lines")
+    labelled = tmp_path / "labelled.txt"
+    labelled.write_text('{"trace": ["a", "b"], "accepted": true}\n{"trace": ["b"], "accepted": false}\n')
+    one_error_line(run("spec", "learn", labelled, "--out", tmp_path / "s.json"), "looks like JSON Lines")
     abb = tmp_path / "abb.txt"
     abb.write_text("2 2\n1 2 a b\n1 1 a\n")
     one_error_line(run("spec", "learn", abb, "--out", tmp_path / "s.json"), "Abbadingo")
@@ -259,3 +280,30 @@ def test_an_interrupt_exits_130_with_one_line(monkeypatch, tmp_path):
     monkeypatch.setattr(expert.PPOExpert, "fit", interrupted)
     r = run("expert", "train", ENV, "--out", tmp_path / "e", "--timesteps", "256")
     assert r.exit_code == 130 and r.stderr.strip() == "interrupted" and "Traceback" not in r.output
+
+
+def test_score_and_learn_never_write_over_their_inputs_or_each_other(tmp_path):
+    """spec score --out naming its own trace file, or another Abbadingo file of numeric symbols
+    (which once passed for a score file); spec learn --dot naming the --out file, or a .png (the
+    PNG goes beside the DOT file): one error line each, and every file as it was."""
+    data = "3 2\n1 2 0 1\n0 1 1\n1 1 0\n"
+    traces, other = tmp_path / "num.abbadingo", tmp_path / "other.abbadingo"
+    traces.write_text(data)
+    other.write_text(data)
+    spec = tmp_path / "n.json"
+    assert run("spec", "learn", traces, "--algo", "edsm", "--out", spec).exit_code == 0
+    learned = spec.read_bytes()
+    one_error_line(run("spec", "score", spec, traces, "--out", traces), "is an input of this command")
+    one_error_line(run("spec", "score", spec, traces, "--out", other), "is not a score file")
+    scores = tmp_path / "scores.txt"
+    for _ in range(2):  # its own earlier output is replaced
+        assert run("spec", "score", spec, traces, "--out", scores).exit_code == 0
+    assert len(scores.read_text().split()) == 3
+    one_error_line(
+        run("spec", "learn", traces, "--algo", "edsm", "--out", spec, "--dot", spec), "is the --out file"
+    )
+    one_error_line(
+        run("spec", "learn", traces, "--algo", "edsm", "--out", spec, "--dot", tmp_path / "n.png"),
+        "name it .dot",
+    )
+    assert traces.read_text() == data and other.read_text() == data and spec.read_bytes() == learned

@@ -220,3 +220,28 @@ def test_select_refuses_learners_without_a_parameter(tmp_path, algo):
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert r.exit_code == 2 and len(lines) == 1 and f"--algo {algo} has no parameter to select" in lines[0]
     assert "Traceback" not in r.output
+
+
+def test_write_takes_the_alphabet_of_the_accepted_traces_and_refuses_an_empty_one(tmp_path):
+    """spec write universal --traces: the labels of the accepted traces only; a file with no
+    accepted label, an empty --labels, or both options is one error line and writes nothing."""
+    from automata import load_spec
+
+    good = tmp_path / "t.abbadingo"
+    good.write_text("3 3\n1 2 a b\n1 1 a\n0 1 c\n")
+    out = tmp_path / "u.json"
+    r = runner.invoke(app, ["spec", "write", "universal", "--out", str(out), "--traces", str(good)])
+    assert r.exit_code == 0, r.output
+    assert load_spec(out).alphabet == ("a", "b")
+    allrej = tmp_path / "r.abbadingo"
+    allrej.write_text("2 2\n0 2 a b\n0 1 b\n")
+    for args, needle in (
+        (["--traces", str(allrej)], "no accepted trace has a label (0 accepted, 2 rejected)"),
+        (["--labels", ","], "--labels: no label in ','"),
+        (["--labels", "a", "--traces", str(good)], "give --labels or --traces, not both"),
+    ):
+        bad = tmp_path / "bad.json"
+        r = runner.invoke(app, ["spec", "write", "universal", "--out", str(bad), *args])
+        lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+        assert r.exit_code == 2 and len(lines) == 1 and needle in lines[0], r.output
+        assert not bad.exists()

@@ -12,7 +12,7 @@ import typer
 from automata import PDFA, Algo, PDFAError, TraceFileError, TraceFormat, learn_pdfa, read_traces, write_traces
 from automata.atomic import PNG, write_text_atomic
 from automata.draw import collapse_runs
-from automata.learn import NEGATIVE, PARAMETERLESS, resolve_eps
+from automata.learn import NEGATIVE, PARAMETERLESS, check_eps, resolve_eps
 from lfd.cli._util import emit_json, fail, warn
 
 spec_app = typer.Typer(no_args_is_help=True, help="Learn specifications (PDFAs) from label traces.")
@@ -117,6 +117,14 @@ def learn(
         if conflicts is not None and not 1 <= conflicts <= MAX_CONFLICTS:
             fail(f"--conflicts must be in 1..{MAX_CONFLICTS}, got {conflicts}")
         sat = SatConfig() if conflicts is None else SatConfig(conflicts=conflicts)
+    eps_value = _eps_or_fail(eps)  # checked before the file is read, so it is the one error line
+    if eps_value is not None and algo in PARAMETERLESS:
+        fail(f"--eps: {algo.value} has no parameter; --eps is for alergia and mdi")
+    if isinstance(eps_value, float):
+        try:
+            check_eps(algo, eps_value)
+        except ValueError as e:
+            fail(f"--eps: {e}")
     every, accepted = _read_labelled(traces, fmt)
     data = [t for t, a in zip(every, accepted) if a]
     negatives = [t for t, a in zip(every, accepted) if not a] if algo in NEGATIVE else None
@@ -131,7 +139,10 @@ def learn(
         k = round(holdout * len(data))
         held = [data[i] for i in perm[:k]]
         data = [data[i] for i in perm[k:]]
-    eps_value = _eps_or_fail(eps)
+        if not data:
+            fail(
+                f"--holdout {holdout} holds out all {k} accepted traces of {traces}; none is left to learn from"
+            )
     t0 = time.perf_counter()
     try:
         # the number learned with (what auto chose), reported; edsm and dfasat have none

@@ -307,3 +307,20 @@ def test_score_and_learn_never_write_over_their_inputs_or_each_other(tmp_path):
         "name it .dot",
     )
     assert traces.read_text() == data and other.read_text() == data and spec.read_bytes() == learned
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (("--eps", "0"), "--eps: eps must be in (0, 2], got 0.0"),
+        (("--eps", "nan"), "--eps: eps must be a number or 'auto', got nan"),
+        (("--algo", "mdi", "--eps", "-1"), "--eps: mdi's eps (alpha) must be >= 0"),
+        (("--algo", "edsm", "--eps", "auto"), "--eps: edsm has no parameter"),
+    ],
+)
+def test_a_bad_eps_is_the_one_line_even_with_rejected_traces_set_aside(tmp_path, args, needle):
+    """--eps is checked before the file is read: no "set aside" warning before the error."""
+    p = tmp_path / "l.abbadingo"
+    p.write_text("4 2\n1 2 a b\n1 1 a\n0 1 b\n0 2 b b\n")
+    one_error_line(run("spec", "learn", p, "--out", tmp_path / "s.json", *args), needle)
+    assert not (tmp_path / "s.json").exists()

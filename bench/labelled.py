@@ -317,17 +317,24 @@ def rival_pdfas(prob: Problem, conflicts: int = 1_000_000, limit: int = 1) -> tu
 
 def rival(prob: Problem, conflicts: int = 1_000_000, limit: int = 1) -> dict:
     """:func:`rival_pdfas` scored like the learners: ``{"status", "dfas", "missing_check",
-    "states", "accepted_rate", "rejected_rate", "bcr", "delta"}``: ``dfas`` how many were found,
-    ``missing_check`` how many of them miss the issue's check (< 99% of the held-out accepted or
-    rejected traces), and the rest of the first that misses it, else of the first found (None
-    when none was); ``delta`` its transitions as lists (``[q][a]``, symbols in the target's order,
-    -1: none), so that it can be checked without the solver."""
+    "vote_accepted_rate", "vote_rejected_rate", "states", "accepted_rate", "rejected_rate", "bcr",
+    "delta"}``: ``dfas`` how many were found, ``missing_check`` how many of them miss the issue's
+    check (< 99% of the held-out accepted or rejected traces), the ``vote`` rates those of their
+    majority (a trace is accepted when more than half of the DFAs accept it; not a DFA itself), and
+    the rest of the first DFA that misses the check, else of the first found (None when none
+    was); ``delta`` its transitions as lists (``[q][a]``, symbols in the target's order, -1: none),
+    so that it can be checked without the solver."""
     models, status = rival_pdfas(prob, conflicts, limit)
-    scores = [rates(pdfa_accepts(m, prob.test_accepted), pdfa_accepts(m, prob.test_rejected)) for m in models]
+    if not models:
+        keys = ("vote_accepted_rate", "vote_rejected_rate", "states", "accepted_rate", "rejected_rate", "bcr")
+        return {"status": status, "dfas": 0, "missing_check": 0} | dict.fromkeys((*keys, "delta"))
+    acc = np.array([pdfa_accepts(m, prob.test_accepted) for m in models])
+    rej = np.array([pdfa_accepts(m, prob.test_rejected) for m in models])
+    scores = [rates(a, r) for a, r in zip(acc, rej, strict=True)]
     missing = [i for i, s in enumerate(scores) if min(s["accepted_rate"], s["rejected_rate"]) < 0.99]
     row = {"status": status, "dfas": len(models), "missing_check": len(missing)}
-    if not models:
-        return row | dict.fromkeys(("states", "accepted_rate", "rejected_rate", "bcr", "delta"))
+    vote = rates(acc.mean(0) > 0.5, rej.mean(0) > 0.5)
+    row |= {"vote_accepted_rate": vote["accepted_rate"], "vote_rejected_rate": vote["rejected_rate"]}
     i = missing[0] if missing else 0
     return row | {"states": models[i].n_states, **scores[i], "delta": models[i].delta.tolist()}
 

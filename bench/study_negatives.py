@@ -259,11 +259,19 @@ def rivals(
             "limit": f"stopped at --limit {limit}",
             "budget": f"then the budget ran out ({conflicts:,} conflicts per call)",
         }[r["status"]]
-        score = f"{r['dfas']} DFAs ({listed}), {r['missing_check']} miss the check" + (
-            f"; {'the first that misses' if r['missing_check'] else 'the first'}: {row['states']} states, "
-            f"accepted {row['accepted_rate']:.3f} rejected {row['rejected_rate']:.3f}"
-            if r["dfas"]
-            else ""
+        score = (
+            f"{r['dfas']} DFAs ({listed}), {r['missing_check']} miss the check"
+            + (
+                f"; their majority: accepted {r['vote_accepted_rate']:.3f} rejected {r['vote_rejected_rate']:.3f}"
+                if r["dfas"] > 1
+                else ""
+            )
+            + (
+                f"; {'the first that misses' if r['missing_check'] else 'the first'}: {row['states']} states, "
+                f"accepted {row['accepted_rate']:.3f} rejected {row['rejected_rate']:.3f}"
+                if r["dfas"]
+                else ""
+            )
         )
         print(
             f"{name:>14} N={n_train} ({row['target_states']} states): {score}; {row['seconds']} s", flush=True

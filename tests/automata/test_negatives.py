@@ -357,6 +357,8 @@ def test_rivals_are_consistent_and_no_larger_than_the_target():
         miss = [i for i, s in enumerate(scores) if min(s["accepted_rate"], s["rejected_rate"]) < 0.99]
         r = rival(p, limit=50)
         assert (r["status"], r["dfas"], r["missing_check"]) == (status, len(models), len(miss))
+        votes = np.mean([pdfa_accepts(m, p.test_accepted) for m in models], axis=0)
+        assert r["vote_accepted_rate"] == np.mean(votes > 0.5)
         shown = models[miss[0] if miss else 0]
         assert r["states"] == shown.n_states and r["delta"] == shown.delta.tolist()
         assert r["accepted_rate"] == pdfa_accepts(shown, p.test_accepted).mean()
@@ -366,6 +368,8 @@ def test_rivals_are_consistent_and_no_larger_than_the_target():
         "status": "budget",
         "dfas": 0,
         "missing_check": 0,
+        "vote_accepted_rate": None,
+        "vote_rejected_rate": None,
         "states": None,
         "accepted_rate": None,
         "rejected_rate": None,

@@ -180,3 +180,7 @@ PNG = magic_is(b"\x89PNG\r\n\x1a\n")
 GIF = magic_is(b"GIF8")
 ZIP = magic_is(b"PK\x03\x04")
 DOT = text_starts_with("digraph", "graph", "strict")
+SVG = text_starts_with("<?xml", "<svg", "<!DOCTYPE svg")
+PDF = magic_is(b"%PDF")
+#: The ``looks_like`` of a picture by its suffix.
+PICTURE = {".png": PNG, ".svg": SVG, ".pdf": PDF}

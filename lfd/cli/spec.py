@@ -226,14 +226,14 @@ def draw(
 ) -> None:
     """A readable picture of a PDFA: runs collapsed, graphviz's dot when installed, a layered
     layout otherwise."""
-    from automata.atomic import PNG, check_output_file
+    from automata.atomic import PICTURE, check_output_file
     from automata.draw import draw_pdfa
 
     if out.suffix.lower() not in (".png", ".svg", ".pdf"):
         fail(f"--out must end in .png, .svg or .pdf, got {out.name!r}")
     if engine not in ("auto", "dot", "layered"):
         fail(f"--engine must be one of auto, dot, layered, got {engine!r}")
-    check_output_file(out, "picture", PNG if out.suffix.lower() == ".png" else None)
+    check_output_file(out, "picture", PICTURE[out.suffix.lower()])
     A = _load(spec)
     try:
         draw_pdfa(A, out, title=title or str(spec), engine=engine)

@@ -324,3 +324,14 @@ def test_a_bad_eps_is_the_one_line_even_with_rejected_traces_set_aside(tmp_path,
     p.write_text("4 2\n1 2 a b\n1 1 a\n0 1 b\n0 2 b b\n")
     one_error_line(run("spec", "learn", p, "--out", tmp_path / "s.json", *args), needle)
     assert not (tmp_path / "s.json").exists()
+
+
+@pytest.mark.parametrize("suffix", [".svg", ".pdf", ".png"])
+def test_draw_replaces_its_own_picture_and_nothing_else(work, tmp_path, suffix):
+    precious = tmp_path / f"notes{suffix}"
+    precious.write_text("precious\n")
+    one_error_line(run("spec", "draw", work / "spec.json", "--out", precious), "is not a picture")
+    assert precious.read_text() == "precious\n"
+    pic = tmp_path / f"pic{suffix}"
+    for _ in range(2):
+        assert run("spec", "draw", work / "spec.json", "--out", pic).exit_code == 0

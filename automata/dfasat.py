@@ -348,9 +348,16 @@ def _fit(fpta: FPTA, lab: np.ndarray, clique: list[int], k: int, chosen: np.ndar
             wrong = _wrong(fpta, lab, delta, accept)
             if wrong.size == 0:
                 return True, delta, chosen, rounds, enc.n_encoded
-            chosen = np.concatenate([chosen, *(wrong[lab[wrong] == v][: cfg.add] for v in (1, 2))])
+            chosen = _with_counter_examples(chosen, wrong, lab, cfg)
     finally:
         enc.close()
+
+
+def _with_counter_examples(
+    chosen: np.ndarray, wrong: np.ndarray, lab: np.ndarray, cfg: SatConfig
+) -> np.ndarray:
+    """``chosen`` with the ``add`` first nodes of each label that the last DFA got wrong."""
+    return np.concatenate([chosen, *(wrong[lab[wrong] == v][: cfg.add] for v in (1, 2))])
 
 
 def _start(fpta: FPTA, lab: np.ndarray, clique: list[int], cfg: SatConfig) -> np.ndarray:
@@ -437,7 +444,7 @@ def consistent_dfas(
                 return parts, "complete"
             wrong = _wrong(fpta, lab, delta, accept)
             if wrong.size:  # a counter-example round; the nodes it adds were not encoded
-                chosen = np.concatenate([chosen, *(wrong[lab[wrong] == v][: cfg.add] for v in (1, 2))])
+                chosen = _with_counter_examples(chosen, wrong, lab, cfg)
                 before = enc.n_encoded
                 enc.add(_closure(fpta, chosen))
                 if enc.n_encoded == before:

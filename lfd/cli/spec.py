@@ -229,7 +229,7 @@ def draw(
     from automata.atomic import PICTURE, check_output_file
     from automata.draw import draw_pdfa
 
-    if out.suffix.lower() not in (".png", ".svg", ".pdf"):
+    if out.suffix.lower() not in PICTURE:
         fail(f"--out must end in .png, .svg or .pdf, got {out.name!r}")
     if engine not in ("auto", "dot", "layered"):
         fail(f"--engine must be one of auto, dot, layered, got {engine!r}")

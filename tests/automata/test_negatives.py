@@ -392,7 +392,7 @@ def test_the_readme_rivals_fit_the_traces_and_miss_the_check():
 
     specs = {s.name: s for s in suite()}
     stored = json.loads((Path(__file__).resolve().parents[2] / "bench" / "rivals.json").read_text())
-    assert {r["target"] for r in stored} == {"dfa-20x4-s2", "pdfa-20x5-s1"}
+    assert {r["target"] for r in stored} == {"dfa-20x4-s2", "pdfa-20x5-s1", "pdfa-10x4-s2"}
     for r in stored:
         p = make_problem(specs[r["target"]], n_train=r["n_train"])
         delta = np.asarray(r["delta"])

@@ -43,8 +43,11 @@ is the DFA's part that accepted traces take (:func:`automata.edsm.pdfa_on_dfa`):
 agree there give the same PDFA. So each DFA the solver finds (consistent with every trace) is
 blocked by one clause, "not all of the transitions accepted traces take in it", and the solver
 is asked again, on the same encoding and with more counter-example rounds where needed, until it
-proves that none is left. A permutation of the colours outside the clique is blocked on its
-own, so one DFA may take a few calls.
+proves that none is left. The clique fixes some colours only: each arrangement of one DFA's
+other states on the free colours is a model of its own, found and blocked in turn, so one DFA
+costs up to ``(n - |clique|)!`` calls (2 on ``pdfa-10x4-s2``, whose clique has 8 of its 10
+states; 24 on ``dfa-20x4-s1``, 14 of 18). Breaking that symmetry as well (breadth-first
+predicates) is not done here.
 
 **Its bounds.** Each call of the solver may use ``conflicts`` conflicts (deterministic, unlike a
 time limit). If one call exhausts them, the result is EDSM's DFA, with a warning: going on with
@@ -283,14 +286,11 @@ class _Encoding:
         return True, delta, accept
 
     def block(self, delta: np.ndarray) -> bool:
-        """Exclude every model whose DFA takes, in the solver's colours, all the transitions that
-        accepted traces take in ``delta`` (the last model's DFA, consistent with every trace).
-        Returns False when accepted traces take no transition (then every model is that DFA)."""
-        state = run_tree(self.fpta, delta)
-        child = np.flatnonzero(self.live[1:]) + 1  # on an accepted trace, so is the parent
-        used = np.unique(
-            np.stack([state[self.fpta.parent[child]], self.fpta.sym[child], state[child]], 1), axis=0
-        )
+        """Exclude every model whose DFA takes, in the solver's colours (``self.raw``, of the
+        last call of :meth:`solve`), all the transitions that accepted traces take in ``delta``
+        (that call's DFA, consistent with every trace). Returns False when accepted traces take
+        no transition (then every model has the same part that accepted traces take)."""
+        used = _used_transitions(self.fpta, delta)
         if not len(used):
             return False
         r = self.raw
@@ -301,9 +301,9 @@ class _Encoding:
         self.solver.delete()
 
 
-def _canonical(delta: np.ndarray, accept: np.ndarray, q0: int) -> tuple[np.ndarray, np.ndarray]:
+def _canonical(delta: np.ndarray, accept: np.ndarray, q0: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``delta`` and ``accept`` renumbered breadth-first from ``q0`` (symbols in order), states
-    not reachable from it dropped."""
+    not reachable from it dropped; and ``order``, the old number of each new state."""
     order, seen = [q0], {q0}
     for q in order:
         for t in delta[q].tolist():
@@ -393,14 +393,22 @@ def consistent_dfa(
     return ok, delta
 
 
+def _used_transitions(fpta: FPTA, delta: np.ndarray) -> np.ndarray:
+    """``[m, 3]``: the distinct ``(state, symbol, next state)`` of ``delta`` (which keeps every
+    accepted trace on its transitions) that accepted traces take."""
+    state = run_tree(fpta, delta)
+    child = np.flatnonzero(fpta.count[1:] > 0) + 1  # on an accepted trace, so is the parent
+    return np.unique(np.stack([state[fpta.parent[child]], fpta.sym[child], state[child]], 1), axis=0)
+
+
 def accepted_part(fpta: FPTA, delta: np.ndarray) -> np.ndarray:
     """``delta`` restricted to the transitions accepted traces take, its states renumbered
     breadth-first from state 0 (symbols in order) and those no accepted trace reaches dropped: what
-    :func:`automata.edsm.pdfa_on_dfa` builds on, the same for two DFAs exactly when their PDFAs are."""
-    state = run_tree(fpta, delta)
-    child = np.flatnonzero(fpta.count[1:] > 0) + 1
+    :func:`automata.edsm.pdfa_on_dfa` builds on. Two DFAs have the same part exactly when their
+    PDFAs are the same up to the numbering of states."""
+    q, a, t = _used_transitions(fpta, delta).T
     part = np.full_like(delta, -1)
-    part[state[fpta.parent[child]], fpta.sym[child]] = state[child]
+    part[q, a] = t
     return _canonical(part, np.zeros(len(delta), dtype=bool), 0)[0]
 
 
@@ -413,14 +421,17 @@ def consistent_dfas(
     Args:
         fpta: from ``build_fpta(accepted, rejected)``.
         n_states: the size, >= 1.
-        config: the bounds (:class:`SatConfig`; its ``conflicts`` per call of the solver).
+        config: the bounds (:class:`SatConfig`; its ``conflicts`` per call of the solver). The
+            calls always share one solver, which keeps the blocking clauses:
+            ``incremental=False`` does not apply here.
         limit: stop after this many DFAs, >= 1.
 
     Returns:
         ``(parts, status)``: ``parts`` the DFAs found, each as :func:`accepted_part` gives it
         (``[k', |Sigma|]``, -1: no transition, state 0 initial), in the order found; ``status``
         ``"complete"`` when the solver proved that no other exists, ``"limit"`` when ``limit`` were
-        found first, ``"budget"`` when a call ran out of conflicts (more may exist).
+        found (the solver is not asked whether more exist), ``"budget"`` when a call ran out of
+        conflicts (more may exist).
     """
     for name, v in (("n_states", n_states), ("limit", limit)):
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:

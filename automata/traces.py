@@ -143,11 +143,18 @@ def _bad_utf8(p: Path) -> tuple[int | None, bytes]:
     return None, b""
 
 
+def _is_json_object(line: str) -> bool:
+    try:
+        return isinstance(json.loads(line), dict)
+    except ValueError:
+        return False
+
+
 def _sniff(p: Path, fmt: TraceFormat, first: str) -> None:
     """Refuse a file whose first line is plainly another format than ``fmt``."""
     line = first.strip()
     looks_json = (line.startswith("[") and line.endswith("]")) or (
-        line.startswith("{") and line.endswith("}")
+        line.startswith("{") and line.endswith("}") and _is_json_object(line)
     )
     parts = line.split()
     looks_abb = len(parts) == 2 and all(x.isdigit() for x in parts)

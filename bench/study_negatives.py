@@ -442,8 +442,10 @@ if __name__ == "__main__":
         names = tuple(a.rivals) or RIVAL_TARGETS
         if problem := unknown_targets(names):
             ap.error(problem)
-        if a.conflicts < 1 or a.limit < 1 or not 1 <= a.n_train[0] <= 10_000:
-            ap.error("--conflicts and --limit must be >= 1 and --n-train in 1..10000")
+        from automata.dfasat import MAX_CONFLICTS
+
+        if not 1 <= a.conflicts <= MAX_CONFLICTS or a.limit < 1 or not 1 <= a.n_train[0] <= 10_000:
+            ap.error(f"--conflicts must be in 1..{MAX_CONFLICTS}, --limit >= 1 and --n-train in 1..10000")
         rivals(names, a.n_train[0], a.conflicts, Path(a.out), a.limit)
     elif a.compare:
         compare(tuple(e if e == "auto" else float(e) for e in a.eps), Path(a.out))

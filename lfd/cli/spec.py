@@ -103,6 +103,8 @@ def learn(
             fail(f"--dot {dot}: is the --out file too; give the DOT file another name")
         if dot.suffix.lower() == ".png":
             fail(f"--dot {dot}: is the DOT text file (the PNG goes beside it); name it .dot")
+        if dot.with_suffix(".png").resolve() == out.resolve():
+            fail(f"--dot {dot}: its PNG would be the --out file {out}; give one of them another name")
         check_output_file(dot, "DOT file", DOT)
         check_output_file(dot.with_suffix(".png"), "picture", PNG)
     if not 0.0 <= holdout < 1.0:
@@ -119,7 +121,7 @@ def learn(
         sat = SatConfig() if conflicts is None else SatConfig(conflicts=conflicts)
     eps_value = _eps_or_fail(eps)  # checked before the file is read, so it is the one error line
     if eps_value is not None and algo in PARAMETERLESS:
-        fail(f"--eps: {algo.value} has no parameter; --eps is for alergia and mdi")
+        fail(f"--eps: {algo.value} has no parameter; --eps is for the learners that have one")
     if isinstance(eps_value, float):
         try:
             check_eps(algo, eps_value)

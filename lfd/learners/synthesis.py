@@ -59,9 +59,10 @@ def learn_stuttered(
     """A PDFA of the order of the labels: learned from ``traces`` (and ``rejected``, for the
     learners of rejected traces) with repeated labels collapsed (:func:`automata.collapse_repeats`),
     then every non-terminal label of ``mdp`` may repeat with probability ``rho``
-    (:meth:`automata.PDFA.with_stutter`; a terminal label ends the episode). A trace has probability
-    0 exactly when its collapsed form has, so every rejected trace gets 0; ``eps`` is ignored for
-    ``edsm`` and ``dfasat``, which have none."""
+    (:meth:`automata.PDFA.with_stutter`; a terminal label ends the episode). A trace whose collapsed
+    form has probability 0 has probability 0 too, so every rejected trace gets 0 (a rejected
+    trace that collapses to an accepted one is an error of ``learn_pdfa``); ``eps`` is ignored
+    for ``edsm`` and ``dfasat``, which have none."""
     from automata import collapse_repeats
 
     terminal = {mdp.labels[i] for i in np.unique(mdp.label_of[mdp.terminal])}

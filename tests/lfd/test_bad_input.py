@@ -214,6 +214,9 @@ def test_a_format_mismatch_is_refused(work, tmp_path):
     labelled = tmp_path / "labelled.txt"
     labelled.write_text('{"trace": ["a", "b"], "accepted": true}\n{"trace": ["b"], "accepted": false}\n')
     one_error_line(run("spec", "learn", labelled, "--out", tmp_path / "s.json"), "looks like JSON Lines")
+    braces = tmp_path / "braces.txt"  # symbols in braces, not JSON: plain text
+    braces.write_text("{a} {b}\n{b}\n")
+    assert run("spec", "learn", braces, "--out", tmp_path / "b.json").exit_code == 0
     abb = tmp_path / "abb.txt"
     abb.write_text("2 2\n1 2 a b\n1 1 a\n")
     one_error_line(run("spec", "learn", abb, "--out", tmp_path / "s.json"), "Abbadingo")
@@ -305,6 +308,16 @@ def test_score_and_learn_never_write_over_their_inputs_or_each_other(tmp_path):
     one_error_line(
         run("spec", "learn", traces, "--algo", "edsm", "--out", spec, "--dot", tmp_path / "n.png"),
         "name it .dot",
+    )
+    png_out = tmp_path / "s.png"
+    one_error_line(
+        run("spec", "learn", traces, "--algo", "edsm", "--out", png_out, "--dot", tmp_path / "s.dot"),
+        "its PNG would be the --out file",
+    )
+    assert not png_out.exists()
+    one_error_line(
+        run("spec", "learn", traces, "--algo", "edsm", "--holdout", "0.9", "--out", tmp_path / "h.json"),
+        "--holdout 0.9 holds out all 2 accepted traces",
     )
     assert traces.read_text() == data and other.read_text() == data and spec.read_bytes() == learned
 

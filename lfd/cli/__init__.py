@@ -89,6 +89,13 @@ def root() -> None:
     """LfD and formal-synthesis workbench."""
 
 
+class _CliFormatter(logging.Formatter):
+    """The library's warnings as the CLI's own: ``warning: message`` (``lfd.cli._util.warn``)."""
+
+    def format(self, record: logging.LogRecord) -> str:
+        return f"{record.levelname.lower()}: {record.getMessage()}"
+
+
 def main() -> None:
     """The ``lfd`` executable: exit codes 0 (ok), 2 (bad input or usage: one ``error:`` line),
     130 (interrupted: Ctrl-C, or SIGTERM, which is handled the same way so that nothing is
@@ -96,7 +103,9 @@ def main() -> None:
     import signal
     import sys
 
-    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    handler = logging.StreamHandler()
+    handler.setFormatter(_CliFormatter())
+    logging.basicConfig(level=logging.WARNING, handlers=[handler])
 
     def terminate(signum, frame):
         raise KeyboardInterrupt

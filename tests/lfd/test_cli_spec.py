@@ -191,6 +191,8 @@ def test_conflicts_sets_dfasats_budget_and_says_when_it_runs_out(tmp_path):
         states[budget] = info["n_states"]
         ran_out = f"budget ({budget} conflicts) ran out" in r.stderr
         assert ran_out == (budget == "1"), r.stderr
+        if ran_out:  # the library's warning, worded as the CLI's own
+            assert r.stderr.splitlines()[0].startswith("warning: dfasat: the solver's budget"), r.stderr
     assert states == {"1": 17, "20000": 10}
     r = subprocess.run(
         [lfd, "spec", "learn", str(f), "--algo", "dfasat", "--out", str(out), "--json"],

@@ -285,12 +285,20 @@ class _Encoding:
         delta, accept, self.raw = _canonical(delta, accept, int(colour[0]))  # raw: the solver's colours
         return True, delta, accept
 
-    def block(self, delta: np.ndarray) -> bool:
+    def add_round(self, nodes: np.ndarray) -> None:
+        """:meth:`add` for a counter-example round, which always brings a node not yet encoded
+        (the last DFA fits the encoded ones): raises if it does not."""
+        before = self.n_encoded
+        self.add(nodes)
+        if self.n_encoded == before:
+            raise RuntimeError("dfasat: a round encoded no new node")
+
+    def block(self, used: np.ndarray) -> bool:
         """Exclude every model whose DFA takes, in the solver's colours (``self.raw``, of the
-        last call of :meth:`solve`), all the transitions that accepted traces take in ``delta``
-        (that call's DFA, consistent with every trace). Returns False when accepted traces take
-        no transition (then every model has the same part that accepted traces take)."""
-        used = _used_transitions(self.fpta, delta)
+        last call of :meth:`solve`), all of ``used``: the transitions that accepted traces take in
+        that call's DFA (:func:`_used_transitions`; it is consistent with every trace). Returns
+        False when accepted traces take no transition (then every model has the same part that
+        accepted traces take)."""
         if not len(used):
             return False
         r = self.raw
@@ -338,10 +346,7 @@ def _fit(fpta: FPTA, lab: np.ndarray, clique: list[int], k: int, chosen: np.ndar
             if rounds > 1 and not cfg.incremental:
                 enc.close()
                 enc = _Encoding(fpta, lab, clique, k)
-            before = enc.n_encoded
-            enc.add(_closure(fpta, chosen))
-            if enc.n_encoded == before:  # a counter-example is never encoded (the DFA fits those)
-                raise RuntimeError("dfasat: a round encoded no new node")
+            enc.add_round(_closure(fpta, chosen))
             ok, delta, accept = enc.solve(cfg.conflicts)
             if not ok:
                 return ok, None, chosen, rounds, enc.n_encoded
@@ -406,10 +411,16 @@ def accepted_part(fpta: FPTA, delta: np.ndarray) -> np.ndarray:
     breadth-first from state 0 (symbols in order) and those no accepted trace reaches dropped: what
     :func:`automata.edsm.pdfa_on_dfa` builds on. Two DFAs have the same part exactly when their
     PDFAs are the same up to the numbering of states."""
-    q, a, t = _used_transitions(fpta, delta).T
-    part = np.full_like(delta, -1)
+    return _part(_used_transitions(fpta, delta), delta.shape)
+
+
+def _part(used: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """The DFA of ``shape`` with only the transitions ``used`` (:func:`_used_transitions`),
+    renumbered as :func:`accepted_part` says."""
+    q, a, t = used.T
+    part = np.full(shape, -1, dtype=np.int64)
     part[q, a] = t
-    return _canonical(part, np.zeros(len(delta), dtype=bool), 0)[0]
+    return _canonical(part, np.zeros(shape[0], dtype=bool), 0)[0]
 
 
 def consistent_dfas(
@@ -456,19 +467,17 @@ def consistent_dfas(
             wrong = _wrong(fpta, lab, delta, accept)
             if wrong.size:  # a counter-example round; the nodes it adds were not encoded
                 chosen = _with_counter_examples(chosen, wrong, lab, cfg)
-                before = enc.n_encoded
-                enc.add(_closure(fpta, chosen))
-                if enc.n_encoded == before:
-                    raise RuntimeError("dfasat: a round encoded no new node")
+                enc.add_round(_closure(fpta, chosen))
                 continue
-            part = accepted_part(fpta, delta)
+            used = _used_transitions(fpta, delta)
+            part = _part(used, delta.shape)
             key = part.tobytes() + str(part.shape).encode()
             if key not in seen:
                 seen.add(key)
                 parts.append(part)
                 if len(parts) >= limit:
                     return parts, "limit"
-            if not enc.block(delta):
+            if not enc.block(used):
                 return parts, "complete"
     finally:
         enc.close()

@@ -62,6 +62,9 @@ solver is CaDiCaL 1.5.3 through python-sat (A. Ignatiev, A. Morgado and J. Marqu
 from __future__ import annotations
 
 import logging
+from collections.abc import Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass
 
 import numpy as np
@@ -75,6 +78,9 @@ log = logging.getLogger(__name__)
 
 #: The largest conflict budget per call (the solver's C long).
 MAX_CONFLICTS = 2**63 - 1
+
+#: The lists that :func:`recorded` opened (innermost last), in this context.
+_RECORDERS: ContextVar[tuple[list, ...]] = ContextVar("dfasat_recorders", default=())
 
 
 @dataclass(frozen=True)
@@ -483,13 +489,41 @@ def consistent_dfas(
         enc.close()
 
 
+@contextmanager
+def recorded() -> Iterator[list[SatResult]]:
+    """Collect the :class:`SatResult` of every :func:`dfasat_dfa` call made inside the block, in
+    order, so that a caller of ``learn_pdfa(..., "dfasat")``, which returns only the PDFA, can tell
+    a proved smallest DFA from EDSM's fallback (``exact``)::
+
+        with recorded() as found:
+            pdfa = learn_pdfa(accepted, "dfasat", rejected=rejected)
+        proved = found[-1].exact
+
+    Blocks nest (each gets every call inside it); the record is per context (thread, task)."""
+    found: list[SatResult] = []
+    token = _RECORDERS.set((*_RECORDERS.get(), found))
+    try:
+        yield found
+    finally:
+        _RECORDERS.reset(token)
+
+
 def dfasat_dfa(fpta: FPTA, config: SatConfig | None = None) -> SatResult:
     """The smallest DFA consistent with a labelled prefix tree, or EDSM's (module docstring).
 
     Args:
         fpta: from ``build_fpta(accepted, rejected)``.
         config: the bounds (:class:`SatConfig`; default ``SatConfig()``).
+
+    The result is also added to every open :func:`recorded` list.
     """
+    result = _dfasat_dfa(fpta, config)
+    for found in _RECORDERS.get():
+        found.append(result)
+    return result
+
+
+def _dfasat_dfa(fpta: FPTA, config: SatConfig | None) -> SatResult:
     cfg = config or SatConfig()
     lab = _labels(fpta)
     _, edsm_delta = edsm_dfa(fpta)

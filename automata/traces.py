@@ -321,6 +321,30 @@ def read_labelled_traces(
     return [t for t, _ in pairs], [a for _, a in pairs]
 
 
+def check_labels_agree(
+    path: str | Path,
+    traces: Sequence[Sequence[str]],
+    accepted: Sequence[bool],
+    fmt: TraceFormat | str | None = None,
+) -> None:
+    """Refuse (:class:`TraceFileError`) the first trace of a file read with
+    :func:`read_labelled_traces` that has both labels, naming the line of its later occurrence
+    and of the earlier one with the other label (one trace per line; Abbadingo's header is line 1)."""
+    p = Path(path)
+    fmt = TraceFormat(fmt) if fmt is not None else guess_format(p)
+    first = 2 if fmt is TraceFormat.abbadingo else 1
+    seen: dict[tuple[bool, tuple[str, ...]], int] = {}
+    for i, (t, a) in enumerate(zip(traces, accepted, strict=True)):
+        key = tuple(t)
+        other = seen.get((not a, key))
+        if other is not None:
+            label, was = ("accepted", "rejected") if a else ("rejected", "accepted")
+            raise TraceFileError(
+                p, i + first, f"this trace is labelled {label}, and {was} on line {other + first}"
+            )
+        seen.setdefault((bool(a), key), i)
+
+
 def write_traces(
     path: str | Path,
     traces: Iterable[Sequence[str]],

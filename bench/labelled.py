@@ -317,16 +317,34 @@ def rival_pdfas(prob: Problem, conflicts: int = 1_000_000, limit: int = 1) -> tu
 
 def rival(prob: Problem, conflicts: int = 1_000_000, limit: int = 1) -> dict:
     """:func:`rival_pdfas` scored like the learners: ``{"status", "dfas", "missing_check",
-    "vote_accepted_rate", "vote_rejected_rate", "states", "accepted_rate", "rejected_rate", "bcr",
-    "delta"}``: ``dfas`` how many were found, ``missing_check`` how many of them miss the issue's
-    check (< 99% of the held-out accepted or rejected traces), the ``vote`` rates those of their
-    majority (a trace is accepted when more than half of the DFAs accept it; not a DFA itself), and
-    the rest of the first DFA that misses the check, else of the first found (None when none
+    "vote_accepted_rate", "vote_rejected_rate", "likeliest_states", "likeliest_accepted_rate",
+    "likeliest_rejected_rate", "likeliest_margin", "likeliest_run", "states", "accepted_rate",
+    "rejected_rate", "bcr", "delta"}``:
+    ``dfas`` how many were found, ``missing_check`` how many of them miss the issue's check (< 99%
+    of the held-out accepted or rejected traces), the ``vote`` rates those of their majority (a
+    trace is accepted when more than half of the DFAs accept it; not a DFA itself), the
+    ``likeliest`` ones those of the PDFA that gives the accepted training traces the highest
+    likelihood (the first found among equals: a choice a learner could make without held-out
+    data), ``likeliest_margin`` its log-likelihood (nats, summed over the accepted training traces)
+    above the next one's (None for one DFA), ``likeliest_run`` how many DFAs, from the likeliest
+    down, meet the check before the first that misses it (``dfas`` when none misses), and the rest of the first DFA that misses the check, else of the first found (None when none
     was); ``delta`` its transitions as lists (``[q][a]``, symbols in the target's order, -1: none),
     so that it can be checked without the solver."""
     models, status = rival_pdfas(prob, conflicts, limit)
     if not models:
-        keys = ("vote_accepted_rate", "vote_rejected_rate", "states", "accepted_rate", "rejected_rate", "bcr")
+        keys = (
+            "vote_accepted_rate",
+            "vote_rejected_rate",
+            "likeliest_states",
+            "likeliest_accepted_rate",
+            "likeliest_rejected_rate",
+            "likeliest_margin",
+            "likeliest_run",
+            "states",
+            "accepted_rate",
+            "rejected_rate",
+            "bcr",
+        )
         return {"status": status, "dfas": 0, "missing_check": 0} | dict.fromkeys((*keys, "delta"))
     acc = np.array([pdfa_accepts(m, prob.test_accepted) for m in models])
     rej = np.array([pdfa_accepts(m, prob.test_rejected) for m in models])
@@ -335,6 +353,17 @@ def rival(prob: Problem, conflicts: int = 1_000_000, limit: int = 1) -> dict:
     row = {"status": status, "dfas": len(models), "missing_check": len(missing)}
     vote = rates(acc.mean(0) > 0.5, rej.mean(0) > 0.5)
     row |= {"vote_accepted_rate": vote["accepted_rate"], "vote_rejected_rate": vote["rejected_rate"]}
+    ll = np.array([m.log_prob(prob.train_accepted).sum() for m in models])
+    ranked = np.argsort(-ll, kind="stable")  # the likeliest first, the first found among equals
+    best = int(ranked[0])
+    meets = np.array([i not in missing for i in ranked])
+    row |= {
+        "likeliest_states": models[best].n_states,
+        "likeliest_accepted_rate": scores[best]["accepted_rate"],
+        "likeliest_rejected_rate": scores[best]["rejected_rate"],
+        "likeliest_margin": float(ll[best] - ll[ranked[1]]) if len(models) > 1 else None,
+        "likeliest_run": int(len(models) if meets.all() else np.argmin(meets)),
+    }
     i = missing[0] if missing else 0
     return row | {"states": models[i].n_states, **scores[i], "delta": models[i].delta.tolist()}
 

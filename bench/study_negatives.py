@@ -263,6 +263,9 @@ def rivals(
             f"{r['dfas']} DFAs ({listed}), {r['missing_check']} miss the check"
             + (
                 f"; their majority: accepted {r['vote_accepted_rate']:.3f} rejected {r['vote_rejected_rate']:.3f}"
+                f"; the likeliest: {r['likeliest_states']} states, accepted {r['likeliest_accepted_rate']:.3f}"
+                f" rejected {r['likeliest_rejected_rate']:.3f}, {r['likeliest_margin']:.2f} nats above the next"
+                f" ({r['likeliest_run']} from the likeliest down meet the check)"
                 if r["dfas"] > 1
                 else ""
             )

@@ -37,16 +37,35 @@ _EXPORTS = {
 
 
 def train(
-    method: str, demos=None, env=None, seed: int = 0, out=".", eval_episodes: int = 500, **settings: Any
+    method: str,
+    demos=None,
+    env=None,
+    seed: int = 0,
+    out=".",
+    eval_episodes: int = 500,
+    *,
+    resume: bool = True,
+    overwrite: bool = False,
+    **settings: Any,
 ):
     """Train a registered method (``settings`` override its config) and return its
-    :class:`~lfd.learners.base.TrainResult`; ``env`` defaults to the demonstrations' own."""
+    :class:`~lfd.learners.base.TrainResult`; ``env`` defaults to the demonstrations' own.
+    ``resume`` and ``overwrite`` as in :meth:`lfd.learners.base.Learner.train` (as the CLI's
+    ``--resume`` and ``--overwrite``): ``out`` holding a run of other settings is refused unless
+    ``overwrite``."""
     from lfd import learners
 
     entry = learners.get(method)
     env = env if env is not None else demos.env
     return entry.learner().train(
-        demos, env, entry.config(**settings), seed=seed, out=out, eval_episodes=eval_episodes
+        demos,
+        env,
+        entry.config(**settings),
+        seed=seed,
+        out=out,
+        eval_episodes=eval_episodes,
+        resume=resume,
+        overwrite=overwrite,
     )
 
 

@@ -128,6 +128,13 @@ def learn(
         except ValueError as e:
             fail(f"--eps: {e}")
     every, accepted = _read_labelled(traces, fmt)
+    if algo in NEGATIVE:  # the others set the rejected traces aside
+        from automata.traces import check_labels_agree
+
+        try:
+            check_labels_agree(traces, every, accepted, fmt)
+        except TraceFileError as e:
+            fail(str(e))
     data = [t for t, a in zip(every, accepted) if a]
     negatives = [t for t, a in zip(every, accepted) if not a] if algo in NEGATIVE else None
     rejected = len(every) - len(data) - len(negatives or ())
@@ -139,17 +146,25 @@ def learn(
     if holdout > 0:
         perm = np.random.default_rng(seed).permutation(len(data))
         k = round(holdout * len(data))
+        if k == 0:
+            fail(
+                f"--holdout {holdout} of the {len(data)} accepted traces of {traces} holds out none; "
+                "give a larger fraction or more traces"
+            )
         held = [data[i] for i in perm[:k]]
         data = [data[i] for i in perm[k:]]
         if not data:
             fail(
                 f"--holdout {holdout} holds out all {k} accepted traces of {traces}; none is left to learn from"
             )
+    from automata.dfasat import recorded
+
     t0 = time.perf_counter()
     try:
         # the number learned with (what auto chose), reported; edsm and dfasat have none
         chosen = eps_value if algo in PARAMETERLESS else resolve_eps(data, algo, eps_value)
-        A = learn_pdfa(data, algo=algo, eps=chosen, rejected=negatives, sat=sat)
+        with recorded() as sat_runs:
+            A = learn_pdfa(data, algo=algo, eps=chosen, rejected=negatives, sat=sat)
     except ValueError as e:
         fail(f"{traces}: {e}")
     secs = time.perf_counter() - t0
@@ -164,6 +179,10 @@ def learn(
         "rejected_set_aside": rejected,
         "rejected_learned_from": len(negatives or ()),
         "conflicts": sat.conflicts if sat else None,
+        # dfasat: True when its DFA is proved the smallest consistent one, False when the budget
+        # ran out and it is EDSM's; None for the other learners
+        "dfasat_exact": sat_runs[-1].exact if sat_runs else None,
+        "dfasat_lower_bound": sat_runs[-1].lower_bound if sat_runs else None,
         "learn_seconds": secs,
         **summary(A, 3),
     }
@@ -181,6 +200,12 @@ def learn(
     typer.echo(
         f"learned {A.n_states} states over {list(A.alphabet)} from {len(data)} traces in {secs:.2f}s -> {out}"
     )
+    if sat_runs:
+        typer.echo(
+            "dfasat: proved the smallest DFA consistent with the traces"
+            if sat_runs[-1].exact
+            else f"dfasat: not proved the smallest (the budget of {sat.conflicts} conflicts ran out): EDSM's DFA"
+        )
     if held:
         typer.echo(
             f"held-out perplexity {info['heldout_perplexity']} on {len(held)} traces "

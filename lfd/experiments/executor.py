@@ -14,12 +14,14 @@ objects) back to ``on_event`` while cells run. A cell that raises gives an
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import multiprocessing
 import queue
+import signal
 import threading
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import Any
@@ -50,9 +52,34 @@ def _guard(fn, cell, report) -> Outcome:
 _EVENTS = None
 
 
-def _init_pool(q) -> None:
+def _quiet_worker(q=None) -> None:
+    """A pool worker's initializer: Ctrl-C (sent to the whole process group) is the parent's to
+    handle, and SIGTERM ends the worker at once, with no traceback (the CLI's own SIGTERM handler,
+    inherited by fork, would raise ``KeyboardInterrupt`` in it)."""
     global _EVENTS
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     _EVENTS = q
+
+
+@contextlib.contextmanager
+def worker_pool(workers: int, events=None) -> Iterator[ProcessPoolExecutor]:
+    """A :class:`ProcessPoolExecutor` of ``workers`` whose workers leave interrupts to this
+    process: on ``KeyboardInterrupt`` (Ctrl-C, or SIGTERM in the CLI) here, they are terminated
+    and the pending jobs cancelled, so that an interrupt neither waits for the running jobs nor
+    prints a traceback per worker. Their artifacts are written atomically, so a job stopped
+    half-way leaves nothing half-written. ``events``: the queue for progress events
+    (:func:`execute`)."""
+    ex = ProcessPoolExecutor(max_workers=workers, initializer=_quiet_worker, initargs=(events,))
+    try:
+        yield ex
+    except KeyboardInterrupt:
+        for p in list((getattr(ex, "_processes", None) or {}).values()):
+            p.terminate()
+        ex.shutdown(wait=True, cancel_futures=True)
+        raise
+    finally:
+        ex.shutdown(wait=True)
 
 
 def _pool_job(fn, cell) -> Outcome:
@@ -100,7 +127,7 @@ def execute(
     listener = threading.Thread(target=drain, daemon=True)
     listener.start()
     try:
-        with ProcessPoolExecutor(max_workers=workers, initializer=_init_pool, initargs=(q,)) as ex:
+        with worker_pool(workers, q) as ex:
             futs = {ex.submit(_pool_job, fn, c): i for i, c in enumerate(cells)}
             for f in as_completed(futs):
                 done(futs[f], f.result())

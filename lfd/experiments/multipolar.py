@@ -58,7 +58,7 @@ import json
 import logging
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import dataclass, field, replace
 from enum import Enum
 from pathlib import Path
@@ -504,7 +504,9 @@ def _run_jobs(
                 on_done(res[-1])
         return res
     results = []
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    from lfd.experiments.executor import worker_pool
+
+    with worker_pool(workers) as pool:
         futures = [pool.submit(fn, *j) for j in jobs]
         for f in as_completed(futures):
             results.append(f.result())

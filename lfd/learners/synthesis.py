@@ -60,17 +60,28 @@ def learn_stuttered(
     learners of rejected traces) with repeated labels collapsed (:func:`automata.collapse_repeats`),
     then every non-terminal label of ``mdp`` may repeat with probability ``rho``
     (:meth:`automata.PDFA.with_stutter`; a terminal label ends the episode). A trace whose collapsed
-    form has probability 0 has probability 0 too, so every rejected trace gets 0 (a rejected
-    trace that collapses to an accepted one is an error of ``learn_pdfa``); ``eps`` is ignored
-    for ``edsm`` and ``dfasat``, which have none."""
+    form has probability 0 has probability 0 too, so every rejected trace gets 0; a rejected
+    trace that collapses to an accepted one's collapsed form raises ``ValueError``, as the two
+    cannot be told apart then; ``eps`` is ignored for ``edsm`` and ``dfasat``, which have none."""
     from automata import collapse_repeats
 
     terminal = {mdp.labels[i] for i in np.unique(mdp.label_of[mdp.terminal])}
+    collapsed = [collapse_repeats(t) for t in traces]
+    collapsed_rejected = [collapse_repeats(t) for t in rejected] if rejected else None
+    if collapsed_rejected:
+        accepted = {tuple(c): t for c, t in zip(collapsed, traces, strict=True)}
+        for c, t in zip(collapsed_rejected, rejected, strict=True):
+            if tuple(c) in accepted:
+                raise ValueError(
+                    f"with stutter, the rejected trace {list(t)} and the accepted trace "
+                    f"{list(accepted[tuple(c)])} both collapse to {c}, so no spec of the labels' order "
+                    "can accept one and reject the other; learn without stutter"
+                )
     pdfa = learn_pdfa(
-        [collapse_repeats(t) for t in traces],
+        collapsed,
         algo=algo,
         eps=None if algo in PARAMETERLESS else eps,
-        rejected=[collapse_repeats(t) for t in rejected] if rejected else None,
+        rejected=collapsed_rejected,
     )
     return pdfa.with_stutter(rho, [x for x in pdfa.alphabet if x not in terminal])
 
@@ -99,6 +110,10 @@ def time_objective(time_delta: float | None, time_weight: float | None):
     return None
 
 
+#: SynthesisConfig.eps's default (ALERGIA's usual confidence).
+EPS_DEFAULT = 0.05
+
+
 @dataclass(frozen=True)
 class SynthesisConfig:
     """Settings of specification learning and synthesis."""
@@ -106,11 +121,12 @@ class SynthesisConfig:
     objective: str = setting("likelihood", "likelihood or reach (see synthesis.product)")
     algo: Algo = setting(Algo.alergia, "the PDFA learner")
     eps: float | str = setting(
-        0.05,
+        EPS_DEFAULT,
         "ALERGIA's Hoeffding-test confidence (smaller merges more), or auto: chosen by 5-fold held-out "
         "likelihood of the training traces (automata.select_eps; never by transfer). The default is "
         "fixed: on near-identical demonstrations auto keeps the prefix tree, a chain of one length "
-        "that other layouts cannot satisfy (the synthesis-reach-auto row shows it)",
+        "that other layouts cannot satisfy (the synthesis-reach-auto row shows it). edsm and dfasat "
+        "have none: a value other than the default is an error",
         above=0,
         max=2,
     )
@@ -165,6 +181,10 @@ class SynthesisConfig:
             raise ValueError(
                 "learn_from=both needs algo=alergia-negative, edsm or dfasat, the learners of rejected traces, and "
                 f"they need learn_from=both (got learn_from={self.learn_from}, algo={Algo(self.algo).value})"
+            )
+        if Algo(self.algo) in PARAMETERLESS and self.eps != EPS_DEFAULT:
+            raise ValueError(
+                f"eps={self.eps!r}: algo {Algo(self.algo).value} has no parameter (eps is ALERGIA's and MDI's)"
             )
         from synthesis import Objective
 

@@ -10,7 +10,15 @@ import numpy as np
 import pytest
 
 from automata import Algo, build_fpta, learn_pdfa
-from automata.dfasat import SatConfig, consistent_dfa, consistent_dfas, dfasat, dfasat_dfa, greedy_clique
+from automata.dfasat import (
+    SatConfig,
+    consistent_dfa,
+    consistent_dfas,
+    dfasat,
+    dfasat_dfa,
+    greedy_clique,
+    recorded,
+)
 from automata.edsm import edsm, edsm_dfa
 from tests.automata.test_edsm import _target, random_labelled
 
@@ -146,7 +154,7 @@ def test_when_the_budget_runs_out_it_is_edsm(caplog):
 
 
 def test_learn_pdfa_takes_the_solvers_bounds():
-    """``learn_pdfa(..., sat=SatConfig(...))`` reaches dfasat: one conflict per call on the
+    """``learn_pdfa(..., sat=SatConfig(...))`` reaches dfasat (and ``recorded`` collects its results): one conflict per call on the
     10-state target gives EDSM's PDFA (17 states), the default budget the 10-state DFA; the other
     learners refuse ``sat``."""
     from labelled import make_problem
@@ -159,6 +167,16 @@ def test_learn_pdfa_takes_the_solvers_bounds():
     assert low.n_states == e.n_states == 17
     assert np.array_equal(low.delta, e.delta) and np.array_equal(low.P, e.P) and np.array_equal(low.F, e.F)
     assert learn_pdfa(acc, "dfasat", rejected=rej, sat=SatConfig(conflicts=20_000)).n_states == 10
+    with recorded() as outer:
+        with recorded() as inner:
+            learn_pdfa(acc, "dfasat", rejected=rej, sat=SatConfig(conflicts=1))
+        learn_pdfa(acc, "dfasat", rejected=rej)
+        learn_pdfa(acc, "edsm", rejected=rej)  # not recorded: no solver
+    assert [r.exact for r in inner] == [False] and [r.exact for r in outer] == [False, True]
+    # EDSM's DFA, then the proved one (the 17-state PDFA drops a state no accepted trace reaches)
+    assert [len(r.delta) for r in outer] == [18, 10] and outer[0] is inner[0]
+    learn_pdfa(acc, "dfasat", rejected=rej, sat=SatConfig(conflicts=1))
+    assert len(outer) == 2  # closed blocks record nothing more
     with pytest.raises(ValueError, match=r"sat \(.*\) is for dfasat, not edsm"):
         learn_pdfa(acc, "edsm", rejected=rej, sat=SatConfig())
     with pytest.raises(ValueError, match=r"must be an automata\.dfasat\.SatConfig"):

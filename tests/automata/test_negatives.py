@@ -359,6 +359,15 @@ def test_rivals_are_consistent_and_no_larger_than_the_target():
         assert (r["status"], r["dfas"], r["missing_check"]) == (status, len(models), len(miss))
         votes = np.mean([pdfa_accepts(m, p.test_accepted) for m in models], axis=0)
         assert r["vote_accepted_rate"] == np.mean(votes > 0.5)
+        ll = [m.log_prob(p.train_accepted).sum() for m in models]
+        likeliest = next(i for i, v in enumerate(ll) if v == max(ll))
+        ranked = sorted(range(len(ll)), key=lambda i: -ll[i])
+        assert r["likeliest_margin"] == (ll[ranked[0]] - ll[ranked[1]] if len(ll) > 1 else None)
+        run = next((j for j, i in enumerate(ranked) if i in miss), len(ranked))
+        assert r["likeliest_run"] == run
+        assert r["likeliest_states"] == models[likeliest].n_states
+        assert r["likeliest_accepted_rate"] == scores[likeliest]["accepted_rate"]
+        assert r["likeliest_rejected_rate"] == scores[likeliest]["rejected_rate"]
         shown = models[miss[0] if miss else 0]
         assert r["states"] == shown.n_states and r["delta"] == shown.delta.tolist()
         assert r["accepted_rate"] == pdfa_accepts(shown, p.test_accepted).mean()
@@ -370,6 +379,11 @@ def test_rivals_are_consistent_and_no_larger_than_the_target():
         "missing_check": 0,
         "vote_accepted_rate": None,
         "vote_rejected_rate": None,
+        "likeliest_states": None,
+        "likeliest_accepted_rate": None,
+        "likeliest_rejected_rate": None,
+        "likeliest_margin": None,
+        "likeliest_run": None,
         "states": None,
         "accepted_rate": None,
         "rejected_rate": None,

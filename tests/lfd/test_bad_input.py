@@ -319,6 +319,11 @@ def test_score_and_learn_never_write_over_their_inputs_or_each_other(tmp_path):
         run("spec", "learn", traces, "--algo", "edsm", "--holdout", "0.9", "--out", tmp_path / "h.json"),
         "--holdout 0.9 holds out all 2 accepted traces",
     )
+    one_error_line(
+        run("spec", "learn", traces, "--algo", "edsm", "--holdout", "0.2", "--out", tmp_path / "h.json"),
+        "--holdout 0.2 of the 2 accepted traces of",
+    )
+    assert not (tmp_path / "h.json").exists()
     assert traces.read_text() == data and other.read_text() == data and spec.read_bytes() == learned
 
 

@@ -123,6 +123,36 @@ def test_learners_of_rejected_traces_learn_from_them(tmp_path, algo):
     assert [A.prob(t) > 0 for t in traces] == accepted
 
 
+@pytest.mark.parametrize("algo", ["alergia-negative", "edsm", "dfasat"])
+@pytest.mark.parametrize(
+    "name, content, line",
+    [
+        (
+            "t.abbadingo",
+            "4 2\n1 2 a b\n0 1 a\n1 1 b\n0 2 a b\n",
+            "t.abbadingo:5: this trace is labelled rejected, and accepted on line 2",
+        ),
+        (
+            "t.jsonl",
+            '{"trace": ["a"], "accepted": false}\n["b"]\n["a"]\n',
+            "t.jsonl:3: this trace is labelled accepted, and rejected on line 1",
+        ),
+    ],
+)
+def test_a_trace_with_both_labels_is_one_line_naming_both(tmp_path, algo, name, content, line):
+    """The learners of rejected traces refuse a trace labelled both ways, naming the two lines;
+    the others set the rejected traces aside and learn."""
+    p = tmp_path / name
+    p.write_text(content)
+    out = tmp_path / "s.json"
+    r = runner.invoke(app, ["spec", "learn", str(p), "--algo", algo, "--out", str(out)])
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.exit_code == 2 and len(lines) == 1 and lines[0].endswith(line), r.output
+    assert not out.exists()
+    r = runner.invoke(app, ["spec", "learn", str(p), "--out", str(out)])
+    assert r.exit_code == 0 and "set aside" in r.stderr, r.output
+
+
 @pytest.mark.parametrize("algo", ["edsm", "dfasat"])
 def test_parameterless_learners_refuse_eps(tmp_path, algo):
     p = tmp_path / "stamina.abbadingo"
@@ -188,6 +218,8 @@ def test_conflicts_sets_dfasats_budget_and_says_when_it_runs_out(tmp_path):
         assert r.returncode == 0, r.stderr
         info = json.loads(r.stdout)
         assert info["conflicts"] == int(budget)
+        assert info["dfasat_exact"] is (budget != "1")  # proved, or EDSM's fallback
+        assert info["dfasat_lower_bound"] == 8  # the clique (README: 8 of its 10 states)
         states[budget] = info["n_states"]
         ran_out = f"budget ({budget} conflicts) ran out" in r.stderr
         assert ran_out == (budget == "1"), r.stderr
@@ -200,6 +232,18 @@ def test_conflicts_sets_dfasats_budget_and_says_when_it_runs_out(tmp_path):
         text=True,
     )
     assert r.returncode == 0 and json.loads(r.stdout)["conflicts"] == 20_000  # the default, reported
+    r = subprocess.run(
+        [lfd, "spec", "learn", str(f), "--algo", "dfasat", "--conflicts", "1", "--out", str(out)],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0 and "not proved the smallest (the budget of 1 conflicts ran out)" in r.stdout
+    r = subprocess.run(
+        [lfd, "spec", "learn", str(f), "--algo", "edsm", "--out", str(out), "--json"],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0 and json.loads(r.stdout)["dfasat_exact"] is None
     for algo, budget, needle in (
         ("edsm", "5", "--algo edsm has none"),
         ("dfasat", "0", "must be in 1..9223372036854775807"),

@@ -147,3 +147,17 @@ def test_gail_variable_horizon_unlearns_the_goal(tmp_path, demos_dir, mdp1):
     print(f"variable-horizon GAIL, seed 0: warm start success {warm_success:.3f}, final {final_success:.3f}")
     assert warm_success >= 0.95
     assert final_success <= warm_success - 0.5
+
+
+def test_train_refuses_a_folder_of_other_settings_unless_overwrite(tmp_path, oracle_demos):
+    """lfd.train takes the CLI's --overwrite: a folder with a run of other settings is refused,
+    then replaced when asked, and the same settings again are a resumed run, not an error."""
+    from automata.atomic import OutputError
+
+    out = tmp_path / "run"
+    lfd.train("synthesis-reach", oracle_demos, out=out, eval_episodes=5)
+    lfd.train("synthesis-reach", oracle_demos, out=out, eval_episodes=5)  # the same run: resumed
+    with pytest.raises(OutputError, match="overwrite"):
+        lfd.train("synthesis-reach", oracle_demos, out=out, eval_episodes=5, eps=0.3)
+    lfd.train("synthesis-reach", oracle_demos, out=out, eval_episodes=5, eps=0.3, overwrite=True)
+    assert json.loads((out / "metrics.json").read_text())["config"]["eps"] == 0.3

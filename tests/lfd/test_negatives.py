@@ -40,7 +40,9 @@ def trained(tmp_path_factory, oracle_demos, oracle_failures):
     ):
         method = "synthesis-reach-negatives" if name == "unsmoothed" else name
         d = tmp_path_factory.mktemp(name)
-        res = lfd.train(method, demos, seed=0, out=d, eval_episodes=20, eps=EPS, **extra)  # edsm ignores eps
+        res = lfd.train(
+            method, demos, seed=0, out=d, eval_episodes=20, eps=EPS, **extra
+        )  # EPS is the default, which edsm accepts
         placed = policy_for_env(load(d / "policy.json"), DS3A)
         assert placed.replanned
         out[name] = (res, lfd.learners.get(method).learner().spec(d), exact(placed.policy, mdp))
@@ -108,6 +110,25 @@ def test_stuttered_spec_learns_from_the_failures_too(tmp_path, oracle_demos, ora
     assert np.isfinite(spec.log_prob(oracle_demos.labels)).all()
 
 
+@pytest.mark.parametrize("algo", ["alergia-negative", "edsm"])
+def test_stutter_refuses_a_rejected_trace_that_collapses_to_an_accepted_one(algo):
+    """With stutter, ``empty atGoal`` (rejected) and ``empty empty atGoal`` (accepted) are one
+    collapsed trace: the error names both, instead of learn_pdfa's "labelled both ways"."""
+    import envs
+    from lfd.learners.synthesis import learn_stuttered
+
+    mdp = envs.make_mdp("SlipperyDistShift1-v0")
+    acc, rej = [["empty", "empty", "atGoal"], ["empty", "lava"]], [["empty", "atGoal"]]
+    with pytest.raises(
+        ValueError,
+        match=r"rejected trace \['empty', 'atGoal'\] and the accepted trace "
+        r"\['empty', 'empty', 'atGoal'\] both collapse",
+    ):
+        learn_stuttered(acc, mdp, 0.5, algo=algo, rejected=rej)
+    spec = learn_stuttered(acc, mdp, 0.5, algo=algo, rejected=[["lava"]])  # no collision: learned
+    assert np.isneginf(spec.log_prob([["lava"]])).all() and np.isfinite(spec.log_prob(acc)).all()
+
+
 def test_both_needs_the_negative_learner():
     from lfd.learners.synthesis import SynthesisConfig
 
@@ -115,6 +136,30 @@ def test_both_needs_the_negative_learner():
         SynthesisConfig(learn_from="both")
     with pytest.raises(ValueError, match="learn_from=both"):
         SynthesisConfig(algo="alergia-negative")
+
+
+@pytest.mark.parametrize("eps", [0.3, "0.3", "auto"])
+def test_eps_with_a_learner_that_has_none_is_an_error(tmp_path, eps):
+    """edsm and dfasat have no parameter: an eps other than the default is refused, in Python and
+    from the CLI (one error line, nothing written), where it used to be ignored."""
+    from typer.testing import CliRunner
+
+    from lfd.cli import app
+    from lfd.learners.synthesis import EPS_DEFAULT, SynthesisConfig
+
+    for algo in ("edsm", "dfasat"):
+        with pytest.raises(ValueError, match=f"algo {algo} has no parameter"):
+            SynthesisConfig(algo=algo, learn_from="both", eps=eps)
+        assert SynthesisConfig(algo=algo, learn_from="both").eps == EPS_DEFAULT
+    assert SynthesisConfig(algo="alergia-negative", learn_from="both", eps=eps).eps == (
+        eps if eps == "auto" else 0.3
+    )
+    out = tmp_path / "c"
+    r = CliRunner().invoke(
+        app, ["compare", "--tiny", "--out", str(out), "--set", f"synthesis-reach-edsm.eps={eps}"]
+    )
+    assert r.exit_code == 2 and "has no parameter" in r.stderr, r.output
+    assert len(r.stderr.strip().splitlines()) == 1 and not out.exists(), r.output
 
 
 @pytest.mark.slow

@@ -43,11 +43,18 @@ is the DFA's part that accepted traces take (:func:`automata.edsm.pdfa_on_dfa`):
 agree there give the same PDFA. So each DFA the solver finds (consistent with every trace) is
 blocked by one clause, "not all of the transitions accepted traces take in it", and the solver
 is asked again, on the same encoding and with more counter-example rounds where needed, until it
-proves that none is left. The clique fixes some colours only: each arrangement of one DFA's
-other states on the free colours is a model of its own, found and blocked in turn, so one DFA
-costs up to ``(n - |clique|)!`` calls (2 on ``pdfa-10x4-s2``, whose clique has 8 of its 10
-states; 24 on ``dfa-20x4-s1``, 14 of 18). Breaking that symmetry as well (breadth-first
-predicates) is not done here.
+proves that none is left. The clique fixes some colours only: each renaming of one DFA's other
+states among the free colours is a model of its own, the same DFA. So with each DFA found, its
+renamings are blocked too, one clause each, when there are at most ``renamings`` of them (24 by
+default): on ``pdfa-10x4-s2`` (clique 8 of 10 states, 2 renamings) 764 solver calls for its 747
+DFAs instead of 1,511, and on ``dfa-20x4-s1`` (14 of 18, 24) 73 for 50 instead of 1,252, the
+same lists in 0.54 times the time (``make bench BENCH=renamings``, side by side). With more
+renamings, thousands of clauses per DFA slowed the solver: with up to 5,040, ``pdfa-20x5-s1``
+(720 renamings) ran out of conflicts after 138 DFAs, and ``pdfa-20x5-s2`` (5,040) took 106.6 s
+for its first 1,000 against 18.0 s (``bench_negatives.renamings(("pdfa-20x5-s1",
+"pdfa-20x5-s2"), many=5040)``). Beyond the bound, the DFA alone is blocked, and each of its
+renamings may be found, and blocked, in turn (up to ``(n - |clique|)!`` calls per DFA);
+breadth-first symmetry breaking would remove them all, and is not done here.
 
 **Its bounds.** Each call of the solver may use ``conflicts`` conflicts (deterministic, unlike a
 time limit). If one call exhausts them, the result is EDSM's DFA, with a warning: going on with
@@ -61,7 +68,9 @@ solver is CaDiCaL 1.5.3 through python-sat (A. Ignatiev, A. Morgado and J. Marqu
 
 from __future__ import annotations
 
+import itertools
 import logging
+import math
 from collections.abc import Iterator
 from contextlib import contextmanager
 from contextvars import ContextVar
@@ -78,6 +87,9 @@ log = logging.getLogger(__name__)
 
 #: The largest conflict budget per call (the solver's C long).
 MAX_CONFLICTS = 2**63 - 1
+
+#: :func:`consistent_dfas`'s default ``renamings``.
+RENAMINGS = 24
 
 #: The lists that :func:`recorded` opened (innermost last), in this context.
 _RECORDERS: ContextVar[tuple[list, ...]] = ContextVar("dfasat_recorders", default=())
@@ -299,16 +311,28 @@ class _Encoding:
         if self.n_encoded == before:
             raise RuntimeError("dfasat: a round encoded no new node")
 
-    def block(self, used: np.ndarray) -> bool:
+    def block(self, used: np.ndarray, renamings: int = 1) -> bool:
         """Exclude every model whose DFA takes, in the solver's colours (``self.raw``, of the
         last call of :meth:`solve`), all of ``used``: the transitions that accepted traces take in
-        that call's DFA (:func:`_used_transitions`; it is consistent with every trace). Returns
-        False when accepted traces take no transition (then every model has the same part that
-        accepted traces take)."""
+        that call's DFA (:func:`_used_transitions`; it is consistent with every trace); and the
+        same for each renaming of the colours outside the clique, when there are at most
+        ``renamings`` of them (module docstring; one clause each). Returns False when accepted traces take no
+        transition (then every model has the same part that accepted traces take)."""
         if not len(used):
             return False
-        r = self.raw
-        self.solver.add_clause([-int(self._y(a, r[q], r[t])) for q, a, t in used.tolist()])
+        q, a, t = used.T
+        rq, rt = self.raw[q], self.raw[t]
+        c = len(self.fixed)  # the clique's colours are 0 .. c - 1
+        moved = np.unique(np.concatenate([rq, rt])[np.concatenate([rq, rt]) >= c])
+        images = (
+            itertools.permutations(range(c, self.k), len(moved))
+            if math.perm(self.k - c, len(moved)) <= renamings
+            else [tuple(moved.tolist())]
+        )
+        sigma = np.arange(self.k)
+        for image in images:
+            sigma[moved] = image
+            self.solver.add_clause((-self._y(a, sigma[rq], sigma[rt])).tolist())
         return True
 
     def close(self) -> None:
@@ -430,7 +454,7 @@ def _part(used: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
 
 
 def consistent_dfas(
-    fpta: FPTA, n_states: int, config: SatConfig | None = None, limit: int = 100
+    fpta: FPTA, n_states: int, config: SatConfig | None = None, limit: int = 100, renamings: int = RENAMINGS
 ) -> tuple[list[np.ndarray], str]:
     """Every DFA of at most ``n_states`` states consistent with a labelled prefix tree, told apart
     by the part accepted traces take (module docstring, "Every consistent DFA of a size").
@@ -442,6 +466,9 @@ def consistent_dfas(
             calls always share one solver, which keeps the blocking clauses:
             ``incremental=False`` does not apply here.
         limit: stop after this many DFAs, >= 1.
+        renamings: block, with each DFA found, its renamings of the colours outside the clique
+            (the same DFA, which the solver would find again) when there are at most this many,
+            >= 1 (module docstring); 1 blocks the DFA alone.
 
     Returns:
         ``(parts, status)``: ``parts`` the DFAs found, each as :func:`accepted_part` gives it
@@ -450,7 +477,7 @@ def consistent_dfas(
         found (the solver is not asked whether more exist), ``"budget"`` when a call ran out of
         conflicts (more may exist).
     """
-    for name, v in (("n_states", n_states), ("limit", limit)):
+    for name, v in (("n_states", n_states), ("limit", limit), ("renamings", renamings)):
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             raise ValueError(f"{name} must be an int >= 1, got {v!r}")
     cfg = config or SatConfig()
@@ -483,7 +510,7 @@ def consistent_dfas(
                 parts.append(part)
                 if len(parts) >= limit:
                     return parts, "limit"
-            if not enc.block(used):
+            if not enc.block(used, renamings):
                 return parts, "complete"
     finally:
         enc.close()

@@ -205,6 +205,78 @@ def sat_solvers(n_trains=(1_000, 10_000)) -> dict:
     return result
 
 
+RENAMING_TARGETS = ("dfa-5x2-s0", "pdfa-5x3-s2", "pdfa-10x4-s1", "pdfa-10x4-s2", "dfa-20x4-s1")
+
+
+def renamings(
+    targets=RENAMING_TARGETS, n_train: int = 1000, limit: int = 1000, many: int | None = None
+) -> dict:
+    """:func:`automata.dfasat.consistent_dfas` blocking each DFA's renamings of the colours
+    outside the clique (at most ``many`` of them; default ``RENAMINGS``) against blocking the DFA
+    alone (``renamings=1``): by default the targets of ``study_negatives.py`` whose lists are
+    complete at ``n_train`` traces per label and have more than one DFA, 100,000 conflicts per
+    call, the two side by side per target; solver calls and CPU seconds. Where both lists are
+    complete they must hold the same DFAs (else it raises). Reported, no target: ``make bench
+    BENCH=renamings`` (about 3 minutes)."""
+    from labelled import make_problem
+    from study_negatives import suite
+
+    from automata import build_fpta
+    from automata import dfasat as D
+
+    specs = {s.name: s for s in suite()}
+    out, total = [], {"renamings": 0.0, "single": 0.0}
+    for name in targets:
+        p = make_problem(specs[name], n_train=n_train)
+        f = build_fpta(p.train_accepted, p.train_rejected)
+        row: dict = {"target": name}
+        lists = {}
+        for label, r in (("renamings", many or D.RENAMINGS), ("single", 1)):
+            calls = [0]
+            solve = D._Encoding.solve
+
+            def counted(self, budget, solve=solve, calls=calls):
+                calls[0] += 1
+                return solve(self, budget)
+
+            res: list = []
+            D._Encoding.solve = counted
+            try:
+                secs = _timed(
+                    lambda f=f, r=r, res=res, n=p.target.n_states: res.append(
+                        D.consistent_dfas(f, n, D.SatConfig(conflicts=100_000), limit, renamings=r)
+                    )
+                )
+            finally:
+                D._Encoding.solve = solve
+            parts, status = res[0]
+            lists[label] = {q.tobytes() + str(q.shape).encode() for q in parts}
+            total[label] += secs
+            row |= {
+                f"{label}_s": secs,
+                f"{label}_calls": calls[0],
+                f"{label}_dfas": len(parts),
+                f"{label}_status": status,
+            }
+        complete = row["renamings_status"] == row["single_status"] == "complete"
+        if complete and lists["renamings"] != lists["single"]:
+            raise AssertionError(f"{name}: the two ways listed different DFAs")
+        out.append(row)
+        print(
+            f"[renamings] {name}: with renamings {row['renamings_dfas']} DFAs ({row['renamings_status']}), "
+            f"{row['renamings_calls']} calls, {row['renamings_s']:.2f}s vs the DFA alone {row['single_dfas']} DFAs "
+            f"({row['single_status']}), {row['single_calls']} calls, {row['single_s']:.2f}s",
+            flush=True,
+        )
+    ratio = total["renamings"] / total["single"]
+    print(
+        f"[renamings] {len(out)} targets: with renamings {total['renamings']:.1f}s vs the DFA alone "
+        f"{total['single']:.1f}s: ratio {ratio:.3f} (reported)",
+        flush=True,
+    )
+    return {"targets": out, "renamings_s": total["renamings"], "single_s": total["single"], "ratio": ratio}
+
+
 if __name__ == "__main__":
     json.dump(main(), sys.stdout, indent=1)
     print()

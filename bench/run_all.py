@@ -36,6 +36,7 @@ BENCHES = {
     "models": bench_models.main,
     "negatives": bench_negatives.main,
     "dfasat": bench_negatives.sat_solvers,
+    "renamings": bench_negatives.renamings,
     "expert": bench_expert.main,
     "gail": bench_gail.main,
     "gail-lr": bench_gail_lr.main,

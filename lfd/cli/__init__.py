@@ -44,6 +44,19 @@ def is_bad_input(exc: BaseException) -> bool:
     return any(c.__module__.split(".")[0] in PACKAGES for c in type(exc).__mro__ if issubclass(c, Exception))
 
 
+def interrupted(exc: BaseException) -> bool:
+    """Whether ``exc`` came from an interrupt: a ``KeyboardInterrupt`` raised inside a compiled
+    kernel surfaces as the ``SystemError`` of the call that it broke, with the interrupt as its
+    context."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
 class LazyGroup(TyperGroup):
     """The root group: eager commands first, then :data:`LAZY_COMMANDS`, loaded on first use.
 
@@ -57,6 +70,9 @@ class LazyGroup(TyperGroup):
             typer.echo("interrupted", err=True)
             raise typer.Exit(EXIT_INTERRUPTED) from None
         except Exception as e:
+            if interrupted(e):
+                typer.echo("interrupted", err=True)
+                raise typer.Exit(EXIT_INTERRUPTED) from None
             if not is_bad_input(e):
                 raise
             from lfd.cli._util import fail

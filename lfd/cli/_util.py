@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
+import signal
 import sys
+import threading
+from collections.abc import Iterator
 
 import typer
 
@@ -12,6 +16,29 @@ def fail(msg: str):
     """Print ``error: msg`` on stderr as one line and exit with code 2 (no traceback)."""
     typer.secho(f"error: {' '.join(str(msg).split())}", err=True, fg=typer.colors.RED)
     raise typer.Exit(2)
+
+
+@contextlib.contextmanager
+def ends_at_once() -> Iterator[None]:
+    """Inside the block, Ctrl-C and SIGTERM end the process at once, as they do by default (exit
+    status 130 and 143 to the shell, no message), instead of raising ``KeyboardInterrupt``: for a
+    computation that writes nothing, in compiled kernels (numba) that do not return to Python
+    until they finish, so that a Python handler would wait for them (about 100 s on a large
+    trace file) and then break inside them. A signal ignored before (a background job) stays
+    ignored; outside the main thread this does nothing."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    for s, h in old.items():
+        if h is not None and h is not signal.SIG_IGN:  # None: a handler not set from Python
+            signal.signal(s, signal.SIG_DFL)
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            if h is not None:
+                signal.signal(s, h)
 
 
 def warn(msg: str) -> None:

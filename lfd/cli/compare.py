@@ -79,19 +79,26 @@ def compare_config(
     merged = {m: dict(v) for m, v in kw.get("settings", CompareConfig().settings).items()}
     if gail_timesteps is not None:
         merged.setdefault("gail", {})["total_timesteps"] = gail_timesteps
-    for m, v in parse_settings(settings or []).items():
+    given = parse_settings(settings or [])
+    for m, v in given.items():
         merged.setdefault(m, {}).update(v)
     kw["settings"] = merged
     try:
         cfg = CompareConfig(**kw)
         if episodes is not None:
             cfg = dataclasses.replace(cfg, eval_episodes=episodes)
-        for m in cfg.methods:
-            cfg.method_config(m)  # a bad --set fails here, before anything runs
     except KeyError as e:
         fail(str(e).strip("'\""))
     except (ValueError, TypeError) as e:
-        fail(f"a method's settings (--set, --tiny or the defaults): {e}")
+        fail(f"the comparison's settings: {e}")
+    # a bad setting fails here, before anything runs: of every method that runs, and of every
+    # method named by --set, run or not (a typo there is a mistake, even if harmless)
+    for m in dict.fromkeys([*cfg.methods, *given]):
+        try:
+            cfg.method_config(m)
+        except (ValueError, TypeError) as e:
+            where = f"--set {m}.KEY=VALUE" if m in given else "--tiny or the defaults"
+            fail(f"{m}'s settings ({where}): {e}")
     return cfg
 
 

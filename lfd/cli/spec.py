@@ -13,7 +13,7 @@ from automata import PDFA, Algo, PDFAError, TraceFileError, TraceFormat, learn_p
 from automata.atomic import PNG, write_text_atomic
 from automata.draw import collapse_runs
 from automata.learn import NEGATIVE, PARAMETERLESS, check_eps, resolve_eps
-from lfd.cli._util import emit_json, fail, warn
+from lfd.cli._util import emit_json, ends_at_once, fail, warn
 
 spec_app = typer.Typer(no_args_is_help=True, help="Learn specifications (PDFAs) from label traces.")
 
@@ -148,7 +148,8 @@ def learn(
         k = round(holdout * len(data))
         if k == 0:
             fail(
-                f"--holdout {holdout} of the {len(data)} accepted traces of {traces} holds out none; "
+                f"--holdout {holdout} of the {len(data)} accepted trace{'s' if len(data) != 1 else ''} of {traces} "
+                "holds out none; "
                 "give a larger fraction or more traces"
             )
         held = [data[i] for i in perm[:k]]
@@ -162,8 +163,8 @@ def learn(
     t0 = time.perf_counter()
     try:
         # the number learned with (what auto chose), reported; edsm and dfasat have none
-        chosen = eps_value if algo in PARAMETERLESS else resolve_eps(data, algo, eps_value)
-        with recorded() as sat_runs:
+        with recorded() as sat_runs, ends_at_once():  # nothing is written while it learns
+            chosen = eps_value if algo in PARAMETERLESS else resolve_eps(data, algo, eps_value)
             A = learn_pdfa(data, algo=algo, eps=chosen, rejected=negatives, sat=sat)
     except ValueError as e:
         fail(f"{traces}: {e}")
@@ -404,7 +405,8 @@ def select(
     data = [t for t, a in zip(every, accepted) if a]
     if len(data) < k:
         fail(f"{traces}: {len(data)} accepted traces are fewer than --k {k} folds")
-    sel = select_eps(data, k=k, seed=seed, algo=algo)
+    with ends_at_once():  # nothing is written while it learns
+        sel = select_eps(data, k=k, seed=seed, algo=algo)
     d = sel.to_dict()
     if json_:
         emit_json(d)

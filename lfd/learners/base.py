@@ -157,20 +157,32 @@ def _coerce(name: str, typ: Any, value: Any) -> Any:
     ``ValueError`` that names the field."""
     import enum
     import math
+    import numbers
     import types
     import typing
+
+    import numpy as np
 
     origin = typing.get_origin(typ)
     if origin in (typing.Union, types.UnionType):
         args = [a for a in typing.get_args(typ) if a is not type(None)]
         if value is None and len(args) < len(typing.get_args(typ)):
             return None
-        for a in args[:-1]:
+        errors = []
+        for a in args:
             try:
                 return _coerce(name, a, value)
-            except ValueError:
-                continue
-        return _coerce(name, args[-1], value)
+            except ValueError as e:
+                errors.append(str(e))
+        # every type refused it: say what each would take ("must be X, got v" from each)
+        wants = [
+            e.split(" must be ", 1)[1].rsplit(", got ", 1)[0]
+            for e in errors
+            if " must be " in e and ", got " in e
+        ]
+        if len(wants) == len(errors) > 1:
+            raise ValueError(f"{name} must be {' or '.join(dict.fromkeys(wants))}, got {value!r}")
+        raise ValueError(errors[-1])
     if origin is typing.Literal:
         if value not in typing.get_args(typ):
             raise ValueError(
@@ -190,18 +202,22 @@ def _coerce(name: str, typ: Any, value: Any) -> Any:
     if typ is int:
         if isinstance(value, str) and value.strip().lstrip("-").isdigit() and len(value) < 20:
             value = int(value)
-        if isinstance(value, bool) or not isinstance(value, int):
+        if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Integral):
             raise ValueError(f"{name} must be an integer, got {value!r}")
-        return value
+        return int(value)  # numpy's integers too
     if typ is float:
         if isinstance(value, str):
             try:
                 value = float(value)
             except ValueError:
                 raise ValueError(f"{name} must be a number, got {value!r}") from None
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        if (
+            isinstance(value, bool | np.bool_)
+            or not isinstance(value, numbers.Real)
+            or not math.isfinite(value)
+        ):
             raise ValueError(f"{name} must be a finite number, got {value!r}")
-        return float(value)
+        return float(value)  # numpy's floats too
     if isinstance(typ, type) and issubclass(typ, enum.Enum):
         try:
             return typ(value)
@@ -325,6 +341,9 @@ class Learner(ABC):
                 on another env, or on several layouts for a learner of one layout's model.
             OutputError: for an ``out`` that may not be written (see above).
         """
+        for name, flag in (("resume", resume), ("overwrite", overwrite)):
+            if not isinstance(flag, bool):  # overwrite="no" would be true
+                raise TypeError(f"{name} must be True or False, got {flag!r}")
         spec = EnvSpec.resolve(env)
         config = config if config is not None else self.Config()
         if self.uses_demos:
@@ -401,7 +420,8 @@ class Learner(ABC):
             if not same and not overwrite:
                 raise OutputError(
                     f"{out}: holds a {old.get('method')} run on {old.get('env')} with seed {old.get('seed')} "
-                    "and other settings; pass --overwrite to replace it, or choose another --out"
+                    "and other settings; pass --overwrite (overwrite=True in Python) to replace it, or "
+                    "choose another --out"
                 )
             if not same:
                 for name in old.get("outputs", []):

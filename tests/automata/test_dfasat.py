@@ -248,7 +248,13 @@ def _prefix_classes(delta, alphabet, acc) -> frozenset:
 def test_consistent_dfas_are_every_consistent_dfa():
     """On few traces (so that many DFAs fit), for every size up to 3: the DFAs listed are
     distinct, and they are, up to the part accepted traces take, every DFA brute force finds
-    consistent; the list is complete, with the default and the stingy rounds."""
+    consistent; the list is complete, with the default and the stingy rounds, blocking each
+    DFA's renamings of the free colours (the default) or the DFA alone, and the renamings save
+    solver calls."""
+    import automata.dfasat as D
+
+    calls = {1: 0, D.RENAMINGS: 0}
+    solve = D._Encoding.solve
     most = 0
     for seed in range(12):
         dfa = _target(seed, n=3, k=2)
@@ -266,13 +272,23 @@ def test_consistent_dfas_are_every_consistent_dfa():
                 delta = np.asarray(d).reshape(n, len(al))
                 if _consistent(acc, rej, al, delta):
                     brute.add(_prefix_classes(delta, al, acc))
-            for config in (None, STINGY):
-                parts, status = consistent_dfas(f, n, config, limit=10_000)
+            for config, r in itertools.product((None, STINGY), calls):
+
+                def counted(self, budget, r=r):
+                    calls[r] += 1
+                    return solve(self, budget)
+
+                D._Encoding.solve = counted
+                try:
+                    parts, status = consistent_dfas(f, n, config, limit=10_000, renamings=r)
+                finally:
+                    D._Encoding.solve = solve
                 got = [_prefix_classes(p, al, acc) for p in parts]
-                assert status == "complete" and len(set(got)) == len(got) and set(got) == brute, (seed, n)
+                assert status == "complete" and len(set(got)) == len(got) and set(got) == brute, (seed, n, r)
                 assert all(_consistent(acc, rej, al, p) and len(p) <= n for p in parts)
             most = max(most, len(brute))
     assert most >= 5  # some problem admits several DFAs, so the blocking is exercised
+    assert calls[D.RENAMINGS] < calls[1], calls
 
 
 def test_consistent_dfas_limit_budget_and_bad_input():
@@ -290,7 +306,12 @@ def test_consistent_dfas_limit_budget_and_bad_input():
     assert np.array_equal(parts[0], accepted_part(f, consistent_dfa(f, 10)[1]))
     assert consistent_dfas(f, 10, SatConfig(conflicts=1)) == ([], "budget")
     assert consistent_dfas(f, len(greedy_clique(f)) - 1) == ([], "complete")
-    for kwargs in (dict(n_states=0), dict(n_states=10, limit=0), dict(n_states=10, limit=True)):
+    for kwargs in (
+        dict(n_states=0),
+        dict(n_states=10, limit=0),
+        dict(n_states=10, limit=True),
+        dict(n_states=10, renamings=0),
+    ):
         with pytest.raises(ValueError, match="must be an int >= 1"):
             consistent_dfas(f, **kwargs)
 

@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 
+import pytest
 import typer.main
 from typer.testing import CliRunner
 
@@ -92,6 +93,29 @@ def test_imitate_reads_number_or_word_settings(tmp_path):
         app, ["imitate", "synthesis-reach", str(demos), "--out", str(tmp_path / "bad"), "--eps", "nope"]
     )
     assert r.exit_code == 2 and "eps must be a number" in r.output and "Traceback" not in r.output
+
+
+def test_settings_take_numpy_numbers_and_say_what_a_union_takes():
+    """A config field takes numpy's numbers as Python's; a value that no type of a union takes is
+    refused naming every type (not only the last one's, "eps must be a string, got nan")."""
+    import numpy as np
+
+    from lfd import learners
+
+    reach, bc = learners.get("synthesis-reach"), learners.get("bc")
+    assert (
+        reach.config(eps=np.float64(0.3)).eps == 0.3 and type(reach.config(eps=np.float64(0.3)).eps) is float
+    )
+    assert (
+        bc.config(n_epochs=np.int64(3)).n_epochs == 3
+        and type(bc.config(n_epochs=np.int64(3)).n_epochs) is int
+    )
+    for bad in (float("nan"), float("inf"), None, True):
+        with pytest.raises(ValueError, match=rf"eps must be a finite number or a string, got {bad!r}"):
+            reach.config(eps=bad)
+    for bad in (3.0, True, np.bool_(True)):
+        with pytest.raises(ValueError, match="n_epochs must be an integer"):
+            bc.config(n_epochs=bad)
 
 
 def test_demo_runs_the_default_comparison(tmp_path, monkeypatch):

@@ -291,3 +291,65 @@ def test_write_takes_the_alphabet_of_the_accepted_traces_and_refuses_an_empty_on
         lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
         assert r.exit_code == 2 and len(lines) == 1 and needle in lines[0], r.output
         assert not bad.exists()
+
+
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+def test_an_interrupt_while_learning_ends_it_at_once(tmp_path, sig):
+    """EDSM on 30,000 traces with random labels takes minutes in compiled kernels, which a
+    Python handler would wait for (and then break inside them, with a traceback): Ctrl-C (to the
+    process group) or SIGTERM ends the command at once, by the signal, with nothing written."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    rows = [(int(rng.random() < 0.5), rng.choice(list("abcd"), rng.integers(20, 30))) for _ in range(30_000)]
+    f = tmp_path / "random.abbadingo"
+    f.write_text(f"{len(rows)} 4\n" + "".join(f"{a} {len(t)} {' '.join(t)}\n" for a, t in rows))
+    out = tmp_path / "s.json"
+    lfd = str(Path(sys.executable).with_name("lfd"))
+    proc = subprocess.Popen(
+        [lfd, "spec", "learn", str(f), "--algo", "edsm", "--out", str(out)],
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        time.sleep(5)  # reading takes about a second; learning, minutes
+        assert proc.poll() is None, proc.stderr.read()
+        os.killpg(proc.pid, getattr(signal, sig))
+        t0 = time.time()
+        _, err = proc.communicate(timeout=30)
+        assert time.time() - t0 < 5
+        assert proc.returncode == -getattr(signal, sig) and "Traceback" not in err, err
+        assert not out.exists()
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+
+
+def test_an_interrupt_broken_inside_a_kernel_counts_as_one():
+    """lfd.cli.interrupted: a KeyboardInterrupt in the context or cause chain (a SystemError of a
+    compiled call that it broke), and nothing else."""
+    from lfd.cli import interrupted
+
+    try:
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt:
+            raise SystemError("CPUDispatcher returned a result with an exception set")  # noqa: B904
+    except SystemError as e:
+        assert interrupted(e)
+    try:
+        try:
+            raise ValueError("bad")
+        except ValueError:
+            raise SystemError("other")  # noqa: B904
+    except SystemError as e:
+        assert not interrupted(e)
+    assert interrupted(KeyboardInterrupt()) and not interrupted(ValueError())

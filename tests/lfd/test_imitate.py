@@ -157,7 +157,9 @@ def test_train_refuses_a_folder_of_other_settings_unless_overwrite(tmp_path, ora
     out = tmp_path / "run"
     lfd.train("synthesis-reach", oracle_demos, out=out, eval_episodes=5)
     lfd.train("synthesis-reach", oracle_demos, out=out, eval_episodes=5)  # the same run: resumed
-    with pytest.raises(OutputError, match="overwrite"):
+    with pytest.raises(OutputError, match=r"overwrite=True in Python"):
         lfd.train("synthesis-reach", oracle_demos, out=out, eval_episodes=5, eps=0.3)
     lfd.train("synthesis-reach", oracle_demos, out=out, eval_episodes=5, eps=0.3, overwrite=True)
     assert json.loads((out / "metrics.json").read_text())["config"]["eps"] == 0.3
+    with pytest.raises(TypeError, match="overwrite must be True or False"):
+        lfd.train("synthesis-reach", oracle_demos, out=out, eval_episodes=5, overwrite="no")

@@ -46,7 +46,10 @@ is asked again, on the same encoding and with more counter-example rounds where 
 proves that none is left. The clique fixes some colours only: each renaming of one DFA's other
 states among the free colours is a model of its own, the same DFA. So with each DFA found, its
 renamings are blocked too, one clause each, when there are at most ``renamings`` of them (24 by
-default): on ``pdfa-10x4-s2`` (clique 8 of 10 states, 2 renamings) 764 solver calls for its 747
+default). A renaming keeps the clique's colours, the root's (colour 0: the root, on every
+accepted trace, is the clique's first node) among them, so the DFA it gives starts where the
+found one does and takes the same paths: it has the same part. On ``pdfa-10x4-s2`` (clique 8 of
+10 states, 2 renamings) that is 764 solver calls for its 747
 DFAs instead of 1,511, and on ``dfa-20x4-s1`` (14 of 18, 24) 73 for 50 instead of 1,252, the
 same lists in 0.54 times the time (``make bench BENCH=renamings``, side by side). With more
 renamings, thousands of clauses per DFA slowed the solver: with up to 5,040, ``pdfa-20x5-s1``
@@ -320,6 +323,8 @@ class _Encoding:
         transition (then every model has the same part that accepted traces take)."""
         if not len(used):
             return False
+        if self.fixed.get(0) != 0 or self.raw[0] != 0:  # what a renaming keeps (module docstring)
+            raise RuntimeError("dfasat: the root is not the clique's first node, of colour 0 (a bug)")
         q, a, t = used.T
         rq, rt = self.raw[q], self.raw[t]
         c = len(self.fixed)  # the clique's colours are 0 .. c - 1

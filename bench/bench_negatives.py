@@ -231,7 +231,7 @@ def renamings(
         f = build_fpta(p.train_accepted, p.train_rejected)
         row: dict = {"target": name}
         lists = {}
-        for label, r in (("renamings", many or D.RENAMINGS), ("single", 1)):
+        for label, r in (("renamings", D.RENAMINGS if many is None else many), ("single", 1)):
             calls = [0]
             solve = D._Encoding.solve
 

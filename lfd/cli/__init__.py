@@ -46,8 +46,11 @@ def is_bad_input(exc: BaseException) -> bool:
 
 def interrupted(exc: BaseException) -> bool:
     """Whether ``exc`` came from an interrupt: a ``KeyboardInterrupt`` raised inside a compiled
-    kernel surfaces as the ``SystemError`` of the call that it broke, with the interrupt as its
-    context."""
+    kernel surfaces as the ``SystemError`` of the call that it broke, with the interrupt in its
+    context chain. Only a ``SystemError`` counts: another error raised while an interrupt was
+    handled (a cleanup that failed) is reported as itself."""
+    if not isinstance(exc, SystemError):
+        return False
     seen = set()
     while exc is not None and id(exc) not in seen:
         if isinstance(exc, KeyboardInterrupt):
@@ -115,7 +118,8 @@ class _CliFormatter(logging.Formatter):
 def main() -> None:
     """The ``lfd`` executable: exit codes 0 (ok), 2 (bad input or usage: one ``error:`` line),
     130 (interrupted: Ctrl-C, or SIGTERM, which is handled the same way so that nothing is
-    left half-written)."""
+    left half-written). While ``spec learn`` and ``spec select`` learn (which writes nothing),
+    the signals end the process at once by their default action (:func:`lfd.cli._util.ends_at_once`)."""
     import signal
     import sys
 

@@ -205,7 +205,8 @@ def learn(
         typer.echo(
             "dfasat: proved the smallest DFA consistent with the traces"
             if sat_runs[-1].exact
-            else f"dfasat: not proved the smallest (the budget of {sat.conflicts} conflicts ran out): EDSM's DFA"
+            else f"dfasat: not proved the smallest (the budget of {sat.conflicts} conflict"
+            f"{'s' if sat.conflicts != 1 else ''} per call ran out): EDSM's DFA"
         )
     if held:
         typer.echo(

@@ -22,7 +22,7 @@ import signal
 import threading
 import traceback
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from typing import Any
 
@@ -62,24 +62,75 @@ def _quiet_worker(q=None) -> None:
     _EVENTS = q
 
 
+class WorkerPool:
+    """A :class:`ProcessPoolExecutor` (``executor``) whose jobs are waited for with
+    :meth:`as_completed` (:func:`worker_pool`)."""
+
+    def __init__(self, executor: ProcessPoolExecutor, stop: threading.Event) -> None:
+        self.executor, self._stop = executor, stop
+
+    def submit(self, fn, /, *args, **kwargs) -> Future:
+        return self.executor.submit(fn, *args, **kwargs)
+
+    def as_completed(self, futures) -> Iterator[Future]:
+        """The futures as they complete, as :func:`concurrent.futures.as_completed`; an
+        interrupt that came meanwhile is raised here, between two waits, as
+        ``KeyboardInterrupt``."""
+        pending = set(futures)
+        while pending:
+            if self._stop.is_set():
+                raise KeyboardInterrupt
+            finished, pending = wait(pending, timeout=0.1, return_when=FIRST_COMPLETED)
+            yield from finished
+        if self._stop.is_set():
+            raise KeyboardInterrupt
+
+
 @contextlib.contextmanager
-def worker_pool(workers: int, events=None) -> Iterator[ProcessPoolExecutor]:
-    """A :class:`ProcessPoolExecutor` of ``workers`` whose workers leave interrupts to this
-    process: on ``KeyboardInterrupt`` (Ctrl-C, or SIGTERM in the CLI) here, they are terminated
-    and the pending jobs cancelled, so that an interrupt neither waits for the running jobs nor
-    prints a traceback per worker. Their artifacts are written atomically, so a job stopped
-    half-way leaves nothing half-written. ``events``: the queue for progress events
-    (:func:`execute`)."""
+def worker_pool(workers: int, events=None) -> Iterator[WorkerPool]:
+    """A pool of ``workers`` processes whose workers leave interrupts to this process: on Ctrl-C,
+    or SIGTERM in the CLI, they are terminated and the pending jobs cancelled, and
+    ``KeyboardInterrupt`` is raised here, so that an interrupt neither waits for the running jobs
+    nor prints a traceback per worker. Their artifacts are written atomically, so a job stopped
+    half-way leaves no half-written output (it may leave a hidden temporary file,
+    ``.NAME.*.tmp``, beside it). ``events``: the queue for progress events (:func:`execute`).
+
+    Inside the block, in the main thread, the signals whose handler raises (Python's Ctrl-C, the
+    CLI's SIGTERM) only set a flag, which :meth:`WorkerPool.as_completed` turns into
+    ``KeyboardInterrupt``: an interrupt raised at any point of the executor's waits could leave a
+    future's lock held, and the executor's thread waiting for it forever (seen on a loaded
+    machine)."""
+    stop = threading.Event()
+    old: dict = {}
+    if threading.current_thread() is threading.main_thread():
+        for s in (signal.SIGINT, signal.SIGTERM):
+            h = signal.getsignal(s)
+            if callable(h):  # Python's default_int_handler, the CLI's handler: they raise
+                old[s] = h
+                signal.signal(s, lambda signum, frame: stop.set())
     ex = ProcessPoolExecutor(max_workers=workers, initializer=_quiet_worker, initargs=(events,))
+    raised = False
     try:
-        yield ex
+        yield WorkerPool(ex, stop)
+        if stop.is_set():  # it came after the last job
+            raise KeyboardInterrupt
     except KeyboardInterrupt:
-        for p in list((getattr(ex, "_processes", None) or {}).values()):
-            p.terminate()
+        raised = True
+        if hasattr(ex, "terminate_workers"):  # Python 3.14
+            ex.terminate_workers()
+        elif isinstance(getattr(ex, "_processes", None), dict):
+            for p in list(ex._processes.values()):
+                p.terminate()
+        else:  # neither: the running jobs are waited for
+            log.warning("cannot stop the pool's workers at once; waiting for the running jobs")
         ex.shutdown(wait=True, cancel_futures=True)
         raise
     finally:
+        for s, h in old.items():
+            signal.signal(s, h)
         ex.shutdown(wait=True)
+        if stop.is_set() and not raised:  # it came at the very end, before the handlers went back
+            raise KeyboardInterrupt
 
 
 def _pool_job(fn, cell) -> Outcome:
@@ -127,9 +178,9 @@ def execute(
     listener = threading.Thread(target=drain, daemon=True)
     listener.start()
     try:
-        with worker_pool(workers, q) as ex:
-            futs = {ex.submit(_pool_job, fn, c): i for i, c in enumerate(cells)}
-            for f in as_completed(futs):
+        with worker_pool(workers, q) as pool:
+            futs = {pool.submit(_pool_job, fn, c): i for i, c in enumerate(cells)}
+            for f in pool.as_completed(futs):
                 done(futs[f], f.result())
     finally:
         stop.set()

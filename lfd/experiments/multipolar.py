@@ -58,7 +58,6 @@ import json
 import logging
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import as_completed
 from dataclasses import dataclass, field, replace
 from enum import Enum
 from pathlib import Path
@@ -508,7 +507,7 @@ def _run_jobs(
 
     with worker_pool(workers) as pool:
         futures = [pool.submit(fn, *j) for j in jobs]
-        for f in as_completed(futures):
+        for f in pool.as_completed(futures):
             results.append(f.result())
             if on_done is not None:
                 on_done(results[-1])

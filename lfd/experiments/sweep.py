@@ -183,7 +183,19 @@ def parse_spec(raw: Any, source: str = "<spec>") -> SweepSpec:
             try:
                 entry.config(**settings)
             except (ValueError, TypeError) as e:
-                _fail(source, f"{where}.grid", str(e))
+                inherited = {
+                    k for k in common if k in fields and k not in (m.get("settings") or {}) and k not in grid
+                }
+                try:  # is it the top-level settings that this method refuses (eps for edsm)?
+                    entry.config(**{k: v for k, v in settings.items() if k not in inherited})
+                except (ValueError, TypeError):
+                    _fail(source, f"{where}.grid", str(e))
+                _fail(
+                    source,
+                    "settings",
+                    f"{entry.name} ({where}) refuses the top-level settings: {e}; "
+                    "give them in the settings of the methods that take them",
+                )
             for k in settings:
                 if k not in setting_names:
                     setting_names.append(k)

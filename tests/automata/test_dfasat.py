@@ -291,6 +291,39 @@ def test_consistent_dfas_are_every_consistent_dfa():
     assert calls[D.RENAMINGS] < calls[1], calls
 
 
+@pytest.mark.slow
+def test_renamings_of_three_free_colours_list_the_same_dfas():
+    """Beyond the brute force's sizes: on the 5-state target from 100 traces per label, at 7
+    states (a clique of 4, so 3 free colours and partial renamings), blocking the renamings lists
+    the same 128 DFAs as blocking each DFA alone, in fewer solver calls (about 9 s and 34 s)."""
+    from labelled import make_problem
+    from study_negatives import suite
+
+    import automata.dfasat as D
+
+    p = make_problem({s.name: s for s in suite()}["dfa-5x2-s0"], n_train=100)
+    f = build_fpta(p.train_accepted, p.train_rejected)
+    assert len(greedy_clique(f)) == 4
+    solve, lists, calls = D._Encoding.solve, {}, {}
+    for r in (D.RENAMINGS, 1):
+        calls[r] = 0
+
+        def counted(self, budget, r=r):
+            calls[r] += 1
+            return solve(self, budget)
+
+        D._Encoding.solve = counted
+        try:
+            parts, status = consistent_dfas(f, 7, limit=10_000, renamings=r)
+        finally:
+            D._Encoding.solve = solve
+        assert status == "complete"
+        lists[r] = {q.tobytes() + str(q.shape).encode() for q in parts}
+        assert len(lists[r]) == len(parts)
+    assert lists[D.RENAMINGS] == lists[1] and len(lists[1]) == 128
+    assert calls[D.RENAMINGS] < calls[1], calls
+
+
 def test_consistent_dfas_limit_budget_and_bad_input():
     """On the 10-state target at 1,000: the first DFA listed is consistent_dfa's (the same
     search), ``limit`` stops the list, one conflict per call runs out."""

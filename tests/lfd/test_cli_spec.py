@@ -237,7 +237,10 @@ def test_conflicts_sets_dfasats_budget_and_says_when_it_runs_out(tmp_path):
         capture_output=True,
         text=True,
     )
-    assert r.returncode == 0 and "not proved the smallest (the budget of 1 conflicts ran out)" in r.stdout
+    assert (
+        r.returncode == 0
+        and "not proved the smallest (the budget of 1 conflict per call ran out)" in r.stdout
+    )
     r = subprocess.run(
         [lfd, "spec", "learn", str(f), "--algo", "edsm", "--out", str(out), "--json"],
         capture_output=True,
@@ -319,8 +322,19 @@ def test_an_interrupt_while_learning_ends_it_at_once(tmp_path, sig):
         text=True,
         start_new_session=True,
     )
+
+    def caught() -> int:  # the signals the process handles (SigCgt of /proc/PID/status)
+        status = Path(f"/proc/{proc.pid}/status").read_text()
+        return int(next(ln.split()[1] for ln in status.splitlines() if ln.startswith("SigCgt:")), 16)
+
+    sigint, sigterm = 1 << (signal.SIGINT - 1), 1 << (signal.SIGTERM - 1)
     try:
-        time.sleep(5)  # reading takes about a second; learning, minutes
+        t0 = time.time()
+        for started in (True, False):  # the CLI's handlers are set, then (learning) taken off
+            while bool(caught() & sigint and caught() & sigterm) != started:
+                assert time.time() - t0 < 120 and proc.poll() is None, "learning did not start"
+                time.sleep(0.02)
+        time.sleep(0.5)
         assert proc.poll() is None, proc.stderr.read()
         os.killpg(proc.pid, getattr(signal, sig))
         t0 = time.time()
@@ -334,8 +348,9 @@ def test_an_interrupt_while_learning_ends_it_at_once(tmp_path, sig):
 
 
 def test_an_interrupt_broken_inside_a_kernel_counts_as_one():
-    """lfd.cli.interrupted: a KeyboardInterrupt in the context or cause chain (a SystemError of a
-    compiled call that it broke), and nothing else."""
+    """lfd.cli.interrupted: a SystemError with a KeyboardInterrupt in its context chain (a
+    compiled call that the interrupt broke), and nothing else. (A KeyboardInterrupt itself is
+    handled before it.)"""
     from lfd.cli import interrupted
 
     try:
@@ -352,4 +367,11 @@ def test_an_interrupt_broken_inside_a_kernel_counts_as_one():
             raise SystemError("other")  # noqa: B904
     except SystemError as e:
         assert not interrupted(e)
-    assert interrupted(KeyboardInterrupt()) and not interrupted(ValueError())
+    try:
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt:
+            raise OSError("cleanup failed")  # noqa: B904
+    except OSError as e:
+        assert not interrupted(e)  # a real error, reported as itself
+    assert not interrupted(KeyboardInterrupt()) and not interrupted(ValueError())

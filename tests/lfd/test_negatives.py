@@ -155,11 +155,13 @@ def test_eps_with_a_learner_that_has_none_is_an_error(tmp_path, eps):
         eps if eps == "auto" else 0.3
     )
     out = tmp_path / "c"
-    r = CliRunner().invoke(
-        app, ["compare", "--tiny", "--out", str(out), "--set", f"synthesis-reach-edsm.eps={eps}"]
-    )
-    assert r.exit_code == 2 and "has no parameter" in r.stderr, r.output
-    assert len(r.stderr.strip().splitlines()) == 1 and not out.exists(), r.output
+    for only in ([], ["--method", "bc"]):  # checked even where the method named by --set does not run
+        r = CliRunner().invoke(
+            app, ["compare", "--tiny", "--out", str(out), *only, "--set", f"synthesis-reach-edsm.eps={eps}"]
+        )
+        assert r.exit_code == 2 and "synthesis-reach-edsm's settings (--set" in r.stderr, r.output
+        assert "has no parameter" in r.stderr, r.output
+        assert len(r.stderr.strip().splitlines()) == 1 and not out.exists(), r.output
 
 
 @pytest.mark.slow

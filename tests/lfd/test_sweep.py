@@ -54,6 +54,13 @@ def test_a_malformed_spec_names_the_file_and_the_key(tmp_path):
         "envs: [SlipperyDistShift1-v0]\nmethods: [{method: bc, grid: {n_epoch: [1]}}]\n": "methods[0].grid.n_epoch",
         "envs: [SlipperyDistShift1-v0]\nmethods: [{method: bc, grid: {n_epochs: [0]}}]\n": "methods[0].grid",
         "envs: [SlipperyDistShift1-v0]\nmethods: [bc]\ncolour: red\n": "colour",
+        # a top-level setting that one method refuses (edsm has no eps): named as the top level's
+        "envs: [SlipperyDistShift1-v0]\nsettings: {eps: 0.1}\nmethods: [synthesis-reach, synthesis-reach-edsm]\n": (
+            "settings: synthesis-reach-edsm (methods[1]) refuses the top-level settings"
+        ),
+        "envs: [SlipperyDistShift1-v0]\nsettings: {eps: 0.1}\nmethods: [{method: synthesis-reach, grid: {eps: [3]}}]\n": (
+            "methods[0].grid: eps must be"
+        ),
         "envs: [SlipperyDistShift1-v0\n": "not valid YAML",
     }
     for i, (text, key) in enumerate(cases.items()):

@@ -97,9 +97,9 @@ def worker_pool(workers: int, events=None) -> Iterator[WorkerPool]:
 
     Inside the block, in the main thread, the signals whose handler raises (Python's Ctrl-C, the
     CLI's SIGTERM) only set a flag, which :meth:`WorkerPool.as_completed` turns into
-    ``KeyboardInterrupt``: an interrupt raised at any point of the executor's waits could leave a
-    future's lock held, and the executor's thread waiting for it forever (seen on a loaded
-    machine)."""
+    ``KeyboardInterrupt``: an interrupt is raised asynchronously, and one raised inside the
+    executor's waits could leave a future's lock held, and the executor's thread waiting for it
+    forever. (A signal ignored before, as in a background job, stays ignored.)"""
     stop = threading.Event()
     old: dict = {}
     if threading.current_thread() is threading.main_thread():

@@ -321,6 +321,9 @@ def test_an_interrupt_while_learning_ends_it_at_once(tmp_path, sig):
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,
+        # Ctrl-C as a terminal delivers it, even where this test runs in a background job (which
+        # ignores SIGINT, and its children with it)
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
 
     def caught() -> int:  # the signals the process handles (SigCgt of /proc/PID/status)

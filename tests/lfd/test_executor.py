@@ -41,6 +41,9 @@ def test_an_interrupt_stops_the_workers_at_once_and_quietly(tmp_path, how):
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,  # its own process group, as a terminal gives it
+        # Ctrl-C as a terminal delivers it, even where this test runs in a background job (which
+        # ignores SIGINT, and its children with it)
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
         t0 = time.time()

@@ -51,7 +51,7 @@ accepted trace, is the clique's first node) among them, so the DFA it gives star
 found one does and takes the same paths: it has the same part. On ``pdfa-10x4-s2`` (clique 8 of
 10 states, 2 renamings) that is 764 solver calls for its 747
 DFAs instead of 1,511, and on ``dfa-20x4-s1`` (14 of 18, 24) 73 for 50 instead of 1,252, the
-same lists in 0.54 times the time (``make bench BENCH=renamings``, side by side). With more
+same lists in 0.48 times the CPU time (``make bench BENCH=renamings``, side by side). With more
 renamings, thousands of clauses per DFA slowed the solver: with up to 5,040, ``pdfa-20x5-s1``
 (720 renamings) ran out of conflicts after 138 DFAs, and ``pdfa-20x5-s2`` (5,040) took 106.6 s
 for its first 1,000 against 18.0 s (``bench_negatives.renamings(("pdfa-20x5-s1",

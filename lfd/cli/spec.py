@@ -13,6 +13,7 @@ from automata import PDFA, Algo, PDFAError, TraceFileError, TraceFormat, learn_p
 from automata.atomic import PNG, write_text_atomic
 from automata.draw import collapse_runs
 from automata.learn import NEGATIVE, PARAMETERLESS, check_eps, resolve_eps
+from automata.traces import guess_format
 from lfd.cli._util import emit_json, ends_at_once, fail, warn
 
 spec_app = typer.Typer(no_args_is_help=True, help="Learn specifications (PDFAs) from label traces.")
@@ -297,6 +298,14 @@ def sample(
         traces = A.sample(n, np.random.default_rng(seed), max_len=max_len)
     except PDFAError as e:
         fail(f"{spec}: {e}")
+    as_text = (fmt or (guess_format(out) if out is not None else TraceFormat.text)) is TraceFormat.text
+    if as_text and any(len(t) == 0 for t in traces):
+        # A blank line in a text file is no trace (read_traces refuses it): say so before printing.
+        i = next(i for i, t in enumerate(traces) if len(t) == 0)
+        fail(
+            f"{spec}: trace {i + 1} of {n} is empty (the PDFA can stop at once), and the text "
+            "format cannot hold an empty trace; use --format jsonl or abbadingo"
+        )
     if out is not None:
         write_traces(out, traces, fmt)
         typer.echo(f"wrote {n} traces to {out}")
@@ -305,7 +314,14 @@ def sample(
             typer.echo(line)
 
 
+#: The suffixes of a trace file that ``spec sample --out`` may replace: any text reads as plain-text
+#: traces, so a file of another suffix (``README.md``, ``notes``) is never taken for one.
+TRACE_SUFFIXES = (".jsonl", ".json", ".ndjson", ".abbadingo", ".abb", ".dat", ".txt", ".traces")
+
+
 def _looks_like_traces(p: Path) -> bool:
+    if p.suffix.lower() not in TRACE_SUFFIXES:
+        return False
     read_traces(p)
     return True
 

@@ -353,3 +353,35 @@ def test_draw_replaces_its_own_picture_and_nothing_else(work, tmp_path, suffix):
     pic = tmp_path / f"pic{suffix}"
     for _ in range(2):
         assert run("spec", "draw", work / "spec.json", "--out", pic).exit_code == 0
+
+
+def test_spec_sample_does_not_replace_a_text_file_of_another_kind(tmp_path):
+    """Any text reads as plain-text traces, so only a trace file's suffix makes a file replaceable."""
+    from automata import pdfa_from_table
+
+    spec = tmp_path / "s.json"
+    pdfa_from_table(["a"], {0: {"a": (0.9, 0)}}, {0: 0.1}).save(spec)
+    for name in ("README.md", "notes"):
+        f = tmp_path / name
+        f.write_text("my notes\n")
+        one_error_line(run("spec", "sample", spec, "--out", f, "--format", "jsonl"), "is not a trace file")
+        assert f.read_text() == "my notes\n"
+    old = tmp_path / "old.jsonl"
+    assert run("spec", "sample", spec, "--out", old, "--seed", "1").exit_code == 0
+    r = run("spec", "sample", spec, "--out", old, "--seed", "2")
+    assert r.exit_code == 0, r.output
+
+
+def test_spec_sample_refuses_an_empty_trace_in_plain_text(tmp_path):
+    """A blank line is no trace in plain text (read_traces refuses it), on stdout as in a file."""
+    from automata import pdfa_from_table, read_traces
+
+    spec = tmp_path / "s.json"
+    pdfa_from_table(["a"], {0: {"a": (0.5, 0)}}, {0: 0.5}).save(spec)
+    one_error_line(run("spec", "sample", spec, "-n", "20"), "cannot hold an empty trace")
+    one_error_line(run("spec", "sample", spec, "-n", "20", "--out", tmp_path / "t.txt"), "is empty")
+    assert not (tmp_path / "t.txt").exists()
+    r = run("spec", "sample", spec, "-n", "20", "--format", "jsonl")
+    assert r.exit_code == 0 and "[]" in r.stdout.splitlines()
+    assert run("spec", "sample", spec, "-n", "20", "--out", tmp_path / "t.jsonl").exit_code == 0
+    assert [] in read_traces(tmp_path / "t.jsonl")

@@ -198,6 +198,8 @@ def ray_init(workers: int, address: str | None) -> bool:
     Returns whether this call connected (False if Ray was already initialised by the caller, whose
     session is then used and left alone)."""
     import os
+    import signal
+    import threading
 
     import ray
 
@@ -205,6 +207,10 @@ def ray_init(workers: int, address: str | None) -> bool:
         return False
     os.environ.setdefault("RAY_AUTH_MODE", "disabled")  # a local, single-user machine or a private cluster
     kw: dict = {"include_dashboard": False, "log_to_driver": False, "configure_logging": False}
+    # ray.init installs its own SIGTERM handler, which prints a C++ stack trace and exits 1 without
+    # shutting the local cluster down; the caller's handler (the CLI's: an interrupt) comes back.
+    main = threading.current_thread() is threading.main_thread()
+    saved = signal.getsignal(signal.SIGTERM) if main else None
     try:
         if address is not None:
             ray.init(address=address, **kw)
@@ -216,6 +222,9 @@ def ray_init(workers: int, address: str | None) -> bool:
         where = f"the cluster at {address}" if address is not None else "a local cluster"
         msg = " ".join(str(e).split())
         raise RayStartError(f"Ray could not start {where}: {type(e).__name__}: {msg}") from None
+    finally:
+        if saved is not None:
+            signal.signal(signal.SIGTERM, saved)
     return True
 
 

@@ -4,6 +4,7 @@ malformed spec, and a Ray cluster of two local nodes."""
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -218,3 +219,32 @@ def stop_session(proc: subprocess.Popen) -> None:
             return
         except subprocess.TimeoutExpired:
             continue
+
+
+@pytest.mark.slow
+def test_sigterm_stops_a_ray_sweep_quietly_and_its_local_cluster(tmp_path):
+    """ray.init installs its own SIGTERM handler (a C++ stack trace, exit 1, the cluster left to
+    die alone); the sweep puts the CLI's back: "interrupted", 130, and Ray shut down."""
+    import psutil
+
+    p = spec_file(tmp_path, TINY.replace("total_timesteps: 1024", "total_timesteps: 1000000"))
+    out = tmp_path / "out"
+    lfd = str(Path(sys.executable).with_name("lfd"))
+    t0 = time.time()
+    proc = subprocess.Popen(
+        [lfd, "sweep", str(p), "--workers", "2", "--out", str(out)], stderr=subprocess.PIPE, text=True
+    )
+    try:
+        while not list((out / "cells").glob("*/run/run.json")):  # a cell runs on a Ray worker
+            assert time.time() - t0 < 120 and proc.poll() is None, "no cell started"
+            time.sleep(0.2)
+        ours = [c for c in psutil.Process(proc.pid).children(recursive=True)]
+        assert any("raylet" in " ".join(c.cmdline()) for c in ours), "no local Ray cluster"
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+        assert proc.returncode == 130 and err.strip() == "interrupted", err
+        _, alive = psutil.wait_procs(ours, timeout=30)
+        assert not alive, [c.cmdline()[:2] for c in alive]
+    finally:
+        if proc.poll() is None:
+            proc.kill()

@@ -34,6 +34,28 @@ PDFA, and states that accepted traces never reach are dropped. So every rejected
 has probability 0: it ends in a rejecting state (where no accepted trace ends, ``F = 0``) or
 leaves the accepted traces' transitions.
 
+**``edsm-hoeffding``: the accepted traces' frequencies as evidence.** EDSM's evidence is the
+labels alone; it ignores how often the accepted traces take each transition and end in each
+state, which is all the evidence ALERGIA uses (R. C. Carrasco and J. Oncina, "Learning
+stochastic regular grammars by means of a state merging method", ICGI 1994). With ``eps``
+(``learn_pdfa(..., "edsm-hoeffding", rejected=..., eps=0.05)``), EDSM's search uses both, as
+FlexFringe's heuristics do for labelled and unlabelled traces alike (S. Verwer and C. A.
+Hammerschmidt, "flexfringe: a passive automaton learning package", ICSME 2017). The fold keeps,
+per state of the merged automaton, how many accepted traces arrive, end and take each
+transition (the tree's counts, added up as nodes fold together), and at every pair ``(q, n)`` it
+folds where both counts are above 0 it makes ALERGIA's Hoeffding test on them: the merge is
+refused when ``|f_q / n_q - f_n / n_n| > sqrt(0.5 ln(2 / eps)) (1 / sqrt(n_q) + 1 / sqrt(n_n))``
+for the stops or for some symbol's transitions. A merge that passes scores the labelled nodes
+that agree, as EDSM's, plus ``min(n_q, n_n)`` for every pair tested: the accepted traces the
+merge folds together, so that merges backed by many traces come first. Everything else (the
+red-blue order, turning red a blue state without a consistent merge, the PDFA) is EDSM's. The
+consistency with the labels is EDSM's too, so every rejected training trace still gets
+probability 0. Measured on the known targets, it meets the check of 99% on 16 of 27 with 1,000
+traces per label (``edsm``: 14) and on 25 of 27 with 10,000 (``edsm``: 24), losing none that
+``edsm`` meets, in 1.9 and 3.2 times ``edsm``'s time; on the gridworld's near-identical
+demonstrations the frequencies keep their lengths, and it learns ALERGIA's states where
+``edsm`` learns two (README, "Accepted and rejected traces").
+
 The kernel (:func:`automata.kernels.edsm`) keeps the automaton as a ``[M, |Sigma|]`` successor
 table over the ``M`` tree nodes and folds on an explicit stack, logging every change so that a
 tentative merge is undone in the time it took: a round costs ``O(red x |Sigma| x M)`` at worst.
@@ -42,6 +64,7 @@ tentative merge is undone in the time it took: a round costs ``O(red x |Sigma| x
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -51,12 +74,15 @@ from automata.fpta import FPTA
 from automata.pdfa import PDFA
 
 
-def edsm_dfa(fpta: FPTA) -> tuple[np.ndarray, np.ndarray]:
+def edsm_dfa(fpta: FPTA, eps: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The blue-fringe EDSM DFA of a labelled prefix tree (module docstring).
 
     Args:
         fpta: from ``build_fpta(accepted, rejected)`` (without rejected traces every merge is
             consistent, and the result is the one-state automaton of the accepted symbols).
+        eps: None for plain EDSM; a number in ``(0, 2]`` for ``edsm-hoeffding`` (module
+            docstring): merges must also pass ALERGIA's Hoeffding test at this ``eps``, and the
+            accepted traces they fold together add to their score.
 
     Returns:
         ``(red, delta)``: ``red[i]``, the tree node of state ``i`` (the root first), and
@@ -66,21 +92,25 @@ def edsm_dfa(fpta: FPTA) -> tuple[np.ndarray, np.ndarray]:
 
     K = max(len(fpta.alphabet), 1)
     neg = fpta.rejected if fpta.rejected is not None else np.zeros(fpta.n_nodes, dtype=np.int64)
-    return kernels.edsm(fpta.first_child, fpta.n_children, fpta.sym, fpta.stops, neg, K)
+    if eps is not None and (isinstance(eps, bool) or not isinstance(eps, (int, float)) or not 0 < eps <= 2):
+        raise ValueError(f"eps must be a number in (0, 2], got {eps!r}")
+    log_term = -1.0 if eps is None else math.sqrt(0.5 * math.log(2 / eps))  # eps 2: 0, frequencies equal
+    return kernels.edsm(fpta.first_child, fpta.n_children, fpta.sym, fpta.stops, neg, K, fpta.count, log_term)
 
 
-def edsm(fpta: FPTA, alphabet: Sequence[str] | None = None) -> PDFA:
+def edsm(fpta: FPTA, alphabet: Sequence[str] | None = None, eps: float | None = None) -> PDFA:
     """The PDFA of the EDSM DFA with the accepted traces' frequencies (module docstring).
 
     Args:
         fpta: the prefix tree of the accepted and rejected traces.
         alphabet: the PDFA's alphabet (default the tree's).
+        eps: None for plain EDSM, else ``edsm-hoeffding``'s (:func:`edsm_dfa`).
 
     Returns:
         The PDFA; its states are the DFA's states that accepted traces reach, in the DFA's order
         (the initial state first).
     """
-    return pdfa_on_dfa(fpta, edsm_dfa(fpta)[1], alphabet)
+    return pdfa_on_dfa(fpta, edsm_dfa(fpta, eps)[1], alphabet)
 
 
 def run_tree(fpta: FPTA, delta: np.ndarray) -> np.ndarray:

@@ -711,12 +711,122 @@ def _edsm_fold(r, b, p, x, C, lab, K, stack, log_c, log_l, commit):
 
 
 @njit(cache=True, nogil=True)
-def edsm(first_child, n_children, sym, stops, neg, K):
+def _edsm_fold_h(r, b, p, x, C, lab, stack, log_c, log_l, commit, cnt, stp, ec, log_n, log_e, log_term):
+    """:func:`_edsm_fold` that also refuses (-1) the merge when a folded pair ``(q, n)`` fails
+    ALERGIA's Hoeffding test on the current automaton's accepted-trace counts (``cnt``: traces
+    arriving, ``stp``: ending, ``ec[q, y]``: taking edge ``y``), which the fold adds up (and logs,
+    to undo them with the rest), and whose score also adds ``min(cnt[q], cnt[n])`` for every pair
+    the test passed (the accepted traces' evidence for the merge; a pair where either count is 0
+    is not tested and adds nothing)."""
+    K = C.shape[1]
+    n_l = 0
+    n_n = 0
+    n_e = 0
+    log_c[0, 0] = p * K + x
+    log_c[0, 1] = C[p, x]
+    n_c = 1
+    C[p, x] = r
+    stack[0, 0] = r
+    stack[0, 1] = b
+    top = 1
+    score = 0
+    ok = True
+    while top > 0:
+        top -= 1
+        q = stack[top, 0]
+        n = stack[top, 1]
+        n1 = cnt[q]
+        n2 = cnt[n]
+        if n1 > 0 and n2 > 0:
+            bound = (math.sqrt(1 / n1) + math.sqrt(1 / n2)) * log_term
+            if abs(stp[q] / n1 - stp[n] / n2) > bound:
+                ok = False
+                break
+            for y in range(K):
+                if abs(ec[q, y] / n1 - ec[n, y] / n2) > bound:
+                    ok = False
+                    break
+            if not ok:
+                break
+            score += min(n1, n2)
+        ln = lab[n]
+        if ln != 0:
+            lq = lab[q]
+            if lq == 0:
+                log_l[n_l, 0] = q
+                log_l[n_l, 1] = lq
+                n_l += 1
+                lab[q] = ln
+            elif lq != ln:
+                ok = False
+                break
+            else:
+                score += 1
+        log_n[n_n, 0] = q
+        log_n[n_n, 1] = cnt[q]
+        log_n[n_n, 2] = stp[q]
+        n_n += 1
+        cnt[q] += cnt[n]
+        stp[q] += stp[n]
+        for y in range(K):
+            c = C[n, y]
+            if c < 0:
+                continue
+            log_e[n_e, 0] = q * K + y
+            log_e[n_e, 1] = ec[q, y]
+            n_e += 1
+            d = C[q, y]
+            if d >= 0:
+                ec[q, y] += ec[n, y]
+                stack[top, 0] = d
+                stack[top, 1] = c
+                top += 1
+            else:
+                ec[q, y] = ec[n, y]
+                log_c[n_c, 0] = q * K + y
+                log_c[n_c, 1] = d
+                n_c += 1
+                C[q, y] = c
+    if not ok or not commit:
+        for i in range(n_l - 1, -1, -1):
+            lab[log_l[i, 0]] = log_l[i, 1]
+        for i in range(n_c - 1, -1, -1):
+            f = log_c[i, 0]
+            C[f // K, f % K] = log_c[i, 1]
+        for i in range(n_n - 1, -1, -1):
+            cnt[log_n[i, 0]] = log_n[i, 1]
+            stp[log_n[i, 0]] = log_n[i, 2]
+        for i in range(n_e - 1, -1, -1):
+            f = log_e[i, 0]
+            ec[f // K, f % K] = log_e[i, 1]
+    return score if ok else -1
+
+
+@njit(cache=True, nogil=True)
+def edsm(first_child, n_children, sym, stops, neg, K, count, log_term):
     """Blue-fringe evidence-driven state merging on a labelled prefix tree (:mod:`automata.edsm`).
+
+    ``log_term < 0``: plain EDSM (:func:`_edsm_fold`). ``log_term >= 0``: ``edsm-hoeffding``
+    (:func:`_edsm_fold_h`, ``log_term = sqrt(0.5 log(2 / eps))``): a merge is also refused when a
+    pair the fold meets fails ALERGIA's Hoeffding test on the merged automaton's accepted-trace
+    counts (``count[n]``: accepted traces through node ``n``), and the score adds, for every pair
+    the test passed, the smaller of the two counts.
 
     Returns ``(red, delta)``: the red node ids in the order they turned red (the root first) and
     ``delta[i, x]``, the index in ``red`` of state ``i``'s ``x``-successor (-1 if none)."""
     M = first_child.shape[0]
+    use_h = log_term >= 0
+    # edsm-hoeffding's counts of the merged automaton: traces arriving, ending, taking each edge
+    cnt = count.copy()
+    stp = stops.copy()
+    ec = np.zeros((M if use_h else 1, K), dtype=np.int64)
+    if use_h:
+        for n in range(M):
+            for j in range(n_children[n]):
+                c = first_child[n] + j
+                ec[n, sym[c]] = count[c]
+    log_n = np.empty((M + 1, 3) if use_h else (1, 3), dtype=np.int64)
+    log_e = np.empty((M * K + 1, 2) if use_h else (1, 2), dtype=np.int64)
     C = np.full((M, K), -1, dtype=np.int64)
     for n in range(M):
         for j in range(n_children[n]):
@@ -767,7 +877,27 @@ def edsm(first_child, n_children, sym, stops, neg, K):
             y = blues[order[k], 2]
             b_best = -1
             for i in range(R):
-                s = _edsm_fold(red[i], b, p, y, C, lab, K, stack, log_c, log_l, False)
+                if use_h:
+                    s = _edsm_fold_h(
+                        red[i],
+                        b,
+                        p,
+                        y,
+                        C,
+                        lab,
+                        stack,
+                        log_c,
+                        log_l,
+                        False,
+                        cnt,
+                        stp,
+                        ec,
+                        log_n,
+                        log_e,
+                        log_term,
+                    )
+                else:
+                    s = _edsm_fold(red[i], b, p, y, C, lab, K, stack, log_c, log_l, False)
                 if s > b_best:
                     b_best = s
                 if s > best:
@@ -783,7 +913,27 @@ def edsm(first_child, n_children, sym, stops, neg, K):
                 promoted = True
                 break
         if not promoted:
-            _edsm_fold(best_r, best_b, best_p, best_x, C, lab, K, stack, log_c, log_l, True)
+            if use_h:
+                _edsm_fold_h(
+                    best_r,
+                    best_b,
+                    best_p,
+                    best_x,
+                    C,
+                    lab,
+                    stack,
+                    log_c,
+                    log_l,
+                    True,
+                    cnt,
+                    stp,
+                    ec,
+                    log_n,
+                    log_e,
+                    log_term,
+                )
+            else:
+                _edsm_fold(best_r, best_b, best_p, best_x, C, lab, K, stack, log_c, log_l, True)
     index = np.full(M, -1, dtype=np.int64)
     for i in range(R):
         index[red[i]] = i

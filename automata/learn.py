@@ -43,6 +43,14 @@ Learners (:class:`Algo`):
   generalises from far fewer traces than ``alergia-negative`` on random targets
   (README, "Accepted and rejected traces"); every rejected training trace has
   probability 0. It has no parameter: ``eps`` must be None.
+* ``edsm-hoeffding``: ``edsm`` whose merges must also pass ALERGIA's Hoeffding test on the
+  accepted traces' counts (``eps``, default 0.05) and whose evidence also counts the accepted
+  traces a merge folds together (:mod:`automata.edsm`, "edsm-hoeffding"; the frequencies are
+  ALERGIA's evidence, Carrasco and Oncina, ICGI 1994). On the known targets it meets the check
+  on more of them than ``edsm`` at 1,000 and at 10,000 traces per label, at 2 to 3 times the
+  time; on the gridworld it keeps the demonstrations' lengths, as ALERGIA (README, "Accepted and
+  rejected traces"). With ``eps="auto"``, ALERGIA's held-out curve on the
+  accepted traces chooses it, as for ``alergia-negative``.
 * ``dfasat``: exact identification (:mod:`automata.dfasat`; Heule and Verwer, ICGI 2010):
   the *smallest* DFA consistent with the accepted and rejected traces, found by a SAT
   solver on a growing part of the prefix tree, with the accepted traces' frequencies on
@@ -51,7 +59,7 @@ Learners (:class:`Algo`):
   traces"). No parameter either; its search's bounds are ``sat``
   (:class:`automata.dfasat.SatConfig`), such as a larger conflict budget.
 
-The learners other than ``alergia-negative``, ``edsm`` and ``dfasat`` refuse rejected
+The learners other than ``alergia-negative``, ``edsm``, ``edsm-hoeffding`` and ``dfasat`` refuse rejected
 traces rather than ignore them.
 
 ``eps="auto"`` chooses the parameter by k-fold held-out log-likelihood on the
@@ -97,12 +105,15 @@ class Algo(str, Enum):
     mdi = "mdi"
     alergia_negative = "alergia-negative"
     edsm = "edsm"
+    edsm_hoeffding = "edsm-hoeffding"
     dfasat = "dfasat"
 
 
-NATIVE = (Algo.alergia, Algo.mdi, Algo.alergia_negative, Algo.edsm, Algo.dfasat)
+NATIVE = (Algo.alergia, Algo.mdi, Algo.alergia_negative, Algo.edsm, Algo.edsm_hoeffding, Algo.dfasat)
 #: The learners that use rejected traces.
-NEGATIVE = (Algo.alergia_negative, Algo.edsm, Algo.dfasat)
+NEGATIVE = (Algo.alergia_negative, Algo.edsm, Algo.edsm_hoeffding, Algo.dfasat)
+#: Their names, for messages.
+NEGATIVE_NAMES = ", ".join(a.value for a in NEGATIVE[:-1]) + " or " + NEGATIVE[-1].value
 #: The learners without a parameter (``eps`` must be None; :func:`default_eps` gives them 0).
 PARAMETERLESS = (Algo.edsm, Algo.dfasat)
 #: MDI's default ``alpha * n_traces``: the log-likelihood (nats) a merge may lose per state removed.
@@ -214,13 +225,12 @@ def learn_fpta(
     max_states: int | None = None,
     sat: SatConfig | None = None,
 ) -> PDFA:
-    """A native learner (``alergia``, ``mdi``, ``alergia-negative``, ``edsm`` or ``dfasat``) on an
+    """A native learner (``alergia``, ``mdi``, ``alergia-negative``, ``edsm``, ``edsm-hoeffding`` or ``dfasat``) on an
     already built prefix tree.
 
     ``eps`` and ``sat`` as in :func:`learn_pdfa` (``eps`` None: :func:`default_eps`);
     ``max_states`` raises :class:`~automata.merging.TooManyStates` beyond that many states. A tree
-    with rejected traces (``build_fpta(traces, rejected)``) needs ``alergia-negative``, ``edsm``
-    or ``dfasat``.
+    with rejected traces (``build_fpta(traces, rejected)``) needs one of :data:`NEGATIVE`.
     """
     algo = Algo(algo)
     _check_sat(algo, sat)
@@ -228,10 +238,12 @@ def learn_fpta(
     if fpta.rejected is not None and algo not in NEGATIVE:
         raise ValueError(
             f"{algo.value} learns from accepted traces only; this prefix tree holds "
-            f"{fpta.n_rejected} rejected ones (use alergia-negative, edsm or dfasat)"
+            f"{fpta.n_rejected} rejected ones (use {NEGATIVE_NAMES})"
         )
     if algo is Algo.edsm:
         return edsm(fpta, alphabet=alphabet)
+    if algo is Algo.edsm_hoeffding:
+        return edsm(fpta, alphabet=alphabet, eps=eps)
     if algo is Algo.dfasat:
         return dfasat(fpta, alphabet=alphabet, config=sat)
     if algo in (Algo.alergia, Algo.alergia_negative):
@@ -239,6 +251,14 @@ def learn_fpta(
     if algo is Algo.mdi:
         return mdi(fpta, eps, alphabet=alphabet, max_states=max_states)
     raise ValueError(f"{algo.value} is not a native learner; use learn_pdfa")
+
+
+def curve_algo(algo: Algo | str) -> Algo:
+    """The learner whose held-out curve on the accepted traces chooses ``algo``'s ``eps="auto"``:
+    ALERGIA's for ``alergia-negative`` and ``edsm-hoeffding``, whose ``eps`` is ALERGIA's
+    (held-out accepted traces cannot score the rejected ones), else ``algo`` itself."""
+    algo = Algo(algo)
+    return Algo.alergia if algo in (Algo.alergia_negative, Algo.edsm_hoeffding) else algo
 
 
 def resolve_eps(traces: Sequence[Sequence[str]], algo: Algo | str, eps: float | str | None) -> float:
@@ -262,8 +282,7 @@ def resolve_eps(traces: Sequence[Sequence[str]], algo: Algo | str, eps: float | 
             eps = default_eps(algo, len(traces))
             log.warning("%s: eps=auto needs 2 traces to hold one out; 1 given, using eps=%g", algo.value, eps)
         else:
-            base = Algo.alergia if algo is Algo.alergia_negative else algo
-            sel = select_eps(traces, k=min(5, len(traces)), algo=base)
+            sel = select_eps(traces, k=min(5, len(traces)), algo=curve_algo(algo))
             log.info("%s: eps=auto chose %g", algo.value, sel.chosen)
             eps = sel.chosen
     return check_eps(algo, eps)
@@ -288,12 +307,12 @@ def learn_pdfa(
             5-fold (fewer for fewer than 5 traces) held-out log-likelihood on
             ``traces`` with :func:`automata.select.select_eps` (its default grid
             and smoothing; for ``alergia-negative``, ALERGIA's curve on the accepted
-            traces); with a single trace nothing can be held out and the default is
+            traces, and for ``edsm-hoeffding``); with a single trace nothing can be held out and the default is
             used (with a warning). A numeric string is read as a number.
         alphabet: the PDFA's alphabet (default: the symbols seen, in accepted and
             rejected traces). Symbols given here but never seen get probability 0
             everywhere.
-        rejected: traces that must get probability 0, for ``alergia-negative`` and ``edsm``
+        rejected: traces that must get probability 0, for the learners of :data:`NEGATIVE`
             (the module docstring); the other learners raise ``ValueError`` if any
             is given. A trace both in ``traces`` and in ``rejected`` raises
             ``ValueError``.
@@ -309,7 +328,7 @@ def learn_pdfa(
     if rejected and algo not in NEGATIVE:
         raise ValueError(
             f"{algo.value} learns from accepted traces only; "
-            f"use alergia-negative, edsm or dfasat to learn from the {len(rejected)} rejected ones"
+            f"use {NEGATIVE_NAMES} to learn from the {len(rejected)} rejected ones"
         )
     if eps is not None and algo in PARAMETERLESS:
         raise ValueError(f"{algo.value} has no parameter; eps={eps!r} is for alergia and mdi")

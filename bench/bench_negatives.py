@@ -1,8 +1,8 @@
-"""Learning from accepted and rejected traces: ``alergia-negative``, ``edsm`` and ``dfasat`` against
-aalpy's RPNI called directly on the same data.
+"""Learning from accepted and rejected traces: ``alergia-negative``, ``edsm``, ``edsm-hoeffding`` and
+``dfasat`` against aalpy's RPNI called directly on the same data.
 
 * *ours*: ``learn_pdfa(accepted, algo, rejected=rejected)`` with ``algo`` ``alergia-negative``
-  (``eps = 0.05``), ``edsm`` and ``dfasat`` (encoding, the prefix tree of both labels, the
+  (``eps = 0.05``), ``edsm``, ``edsm-hoeffding`` (``eps = 0.05``) and ``dfasat`` (encoding, the prefix tree of both labels, the
   compiled merging or the SAT search, the PDFA, and the check that every rejected trace has
   probability 0);
 * *aalpy*: ``run_RPNI(data, "dfa", print_info=False)`` with ``data = [(tuple(trace), label),
@@ -21,7 +21,8 @@ with ``10^3`` and ``10^4`` traces of each label. Times are CPU seconds of this p
 target) and, beside it, off (as ``timeit`` does); interleaved, best of at least ``repeats`` runs and
 of about 2 s per side, after a warm-up call of each. (A forced collection after each call, as
 ``bench_models`` does, would add the traversal of the whole heap, about 0.06 s here, to both sides.)
-Target: ours at most 20% slower than aalpy (``ratio <= 1.2``) for ``alergia-negative`` and ``edsm``;
+Target: ours at most 20% slower than aalpy (``ratio <= 1.2``) for ``alergia-negative``, ``edsm`` and
+``edsm-hoeffding``;
 ``dfasat`` solves an NP-hard problem exactly and its ratio is reported. Run: ``make bench BENCH=negatives``.
 :func:`sat_solvers` (``make bench BENCH=dfasat``) times ``dfasat``'s incremental solver against a new
 solver per round.
@@ -87,15 +88,14 @@ def random_dfa(n: int) -> tuple[list, list]:
     return p.train_accepted, p.train_rejected
 
 
-LEARNERS = ("alergia-negative", "edsm", "dfasat")
+LEARNERS = ("alergia-negative", "edsm", "edsm-hoeffding", "dfasat")
 
 
 def ours(acc, rej, algo: str = "alergia-negative"):
     from automata import learn_pdfa
 
-    return learn_pdfa(
-        acc, algo, eps=0.05 if algo == "alergia-negative" else None, rejected=rej
-    )  # edsm, dfasat: none
+    eps = 0.05 if algo in ("alergia-negative", "edsm-hoeffding") else None  # edsm, dfasat: none
+    return learn_pdfa(acc, algo, eps=eps, rejected=rej)
 
 
 def aalpy_rpni(data):

@@ -8,6 +8,8 @@ these learners on the same data, side by side:
 
 * ``edsm``: :func:`automata.learn_pdfa` with ``algo="edsm"`` and ``rejected=`` (blue-fringe
   evidence-driven state merging, :mod:`automata.edsm`);
+* ``edsm-hoeffding``: the same with ``algo="edsm-hoeffding"`` (``eps = 0.05``): EDSM whose merges
+  must also pass ALERGIA's Hoeffding test and whose evidence counts the accepted traces merged;
 * ``dfasat``: the smallest consistent DFA by SAT (:mod:`automata.dfasat`; the same as
   ``learn_pdfa(..., "dfasat", rejected=...)``, called through :func:`automata.dfasat.dfasat_dfa`
   to record whether it was proved the smallest, ``exact``, or the conflict budget ran out and it
@@ -28,7 +30,7 @@ miss the check even if they find the target's states exactly). The summary count
 the traces cover (``covered``: ``ceiling_support >= 0.99``) and those of them meeting the check. Seconds are wall time of the learning call alone.
 
 Writes ``runs/issue19/study_negatives.csv`` and ``.json``; prints the table. Run:
-``.venv/bin/python bench/study_negatives.py`` (``--n-train 1000 --seeds 0`` for a quick look).
+``.venv/bin/python bench/study_negatives.py`` (``--n-train 1000 --seeds 0`` for a quick look; ``--learners edsm edsm-hoeffding`` runs only those).
 
 ``--gridworld`` runs item 4 instead (:func:`gridworld`): synthesis on DistShift1 from 100
 demonstrations of the exact optimal policy (seed 0) and ``F`` failures of the same policy with 30%
@@ -36,8 +38,9 @@ random actions (:func:`lfd.demos.record_failures`, seeds from 100), replanned on
 DistShift3a; exact P(success), P(lava) and return of the replanned controller
 (:func:`lfd.exact.exact`), for ``synthesis-reach`` (positive-only spec), ``synthesis-reach-smoothed``
 ``synthesis-reach-negatives`` and ``synthesis-reach-edsm`` (the last two with and without their
-smoothing; the last also with ``algo=dfasat``), ``F`` in 0, 10, 50, each ALERGIA learner with ``eps`` chosen by held-out likelihood
-(``auto``) and fixed at 0.05 (the learners' default) (``--eps auto 0.05``; EDSM has no ``eps``). Writes ``runs/issue19/distshift3a.csv``.
+smoothing; the last also with ``algo=dfasat`` and ``algo=edsm-hoeffding``), ``F`` in 0, 10, 50, each ALERGIA learner with ``eps`` chosen by held-out likelihood
+(``auto``) and fixed at 0.05 (the learners' default) (``--eps auto 0.05``; EDSM and DFASAT have no
+``eps``, ``edsm-hoeffding`` has, as ALERGIA). Writes ``runs/issue19/distshift3a.csv``.
 
 ``--compare`` runs the comparison itself (:func:`compare`): its tiny preset, seeds 0-2, 20
 demonstrations of the PPO expert and 50 recorded failures (``n_failures=50``, ``lfd compare
@@ -63,7 +66,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from labelled import LabelledSpec, ceiling, dfa_accepts, make_problem, pdfa_accepts, rates, rival, rpni_data
 
 OUT = Path("runs/issue19")
-LEARNERS = ("edsm", "dfasat", "alergia-negative", "rpni", "aalpy-edsm", "alergia")
+LEARNERS = ("edsm", "edsm-hoeffding", "dfasat", "alergia-negative", "rpni", "aalpy-edsm", "alergia")
 
 #: (kind, states, symbols, sparsity)
 SHAPES = (
@@ -87,7 +90,9 @@ def suite(seeds=(0, 1, 2)) -> list[LabelledSpec]:
     ]
 
 
-def run_one(spec: LabelledSpec, n_train: int, n_test: int = 1000, aalpy_edsm: bool = False) -> list[dict]:
+def run_one(
+    spec: LabelledSpec, n_train: int, n_test: int = 1000, aalpy_edsm: bool = False, learners=LEARNERS
+) -> list[dict]:
     from aalpy.learning_algs import run_EDSM, run_RPNI
 
     from automata import build_fpta, learn_pdfa
@@ -108,44 +113,49 @@ def run_one(spec: LabelledSpec, n_train: int, n_test: int = 1000, aalpy_edsm: bo
         "ceiling_any_trace": round(shown["any_trace"], 4),
     }
     rows = []
-    te = time.perf_counter()
-    E = learn_pdfa(acc, "edsm", rejected=rej)
-    ts = time.perf_counter()
-    fpta = build_fpta(acc, rej)
-    sat = dfasat_dfa(fpta)
-    S = pdfa_on_dfa(fpta, sat.delta)
-    t0 = time.perf_counter()
-    A = learn_pdfa(acc, "alergia-negative", eps=0.05, rejected=rej)
-    t1 = time.perf_counter()
-    B = learn_pdfa(acc, "alergia", eps=0.05)
-    t2 = time.perf_counter()
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore")
-        R = run_RPNI(rpni_data(acc, rej), "dfa", print_info=False)
-    t3 = time.perf_counter()
 
     def scored(name, n_states, secs, accepts, model):
         return name, n_states, secs, accepts(model, prob.test_accepted), accepts(model, prob.test_rejected)
 
-    learned = [
-        scored("edsm", E.n_states, ts - te, pdfa_accepts, E),
-        scored("dfasat", S.n_states, t0 - ts, pdfa_accepts, S),
-        scored("alergia-negative", A.n_states, t1 - t0, pdfa_accepts, A),
-        scored("alergia", B.n_states, t2 - t1, pdfa_accepts, B),
-        scored("rpni", len(R.states), t3 - t2, dfa_accepts, R),
-    ]
-    if aalpy_edsm and spec.n_states <= 20:
-        t3 = time.perf_counter()  # the scoring above is not aalpy's time
-        with warnings.catch_warnings():
-            warnings.filterwarnings("ignore")
-            AE = run_EDSM(rpni_data(acc, rej), "dfa", print_info=False)
-        t4 = time.perf_counter()
-        learned.append(scored("aalpy-edsm", len(AE.states), t4 - t3, dfa_accepts, AE))
+    def timed(f, *args, **kw):
+        t = time.perf_counter()
+        m = f(*args, **kw)
+        return m, time.perf_counter() - t
+
+    learned, own, sat = [], {}, None
+    for name in learners:
+        if name in ("edsm", "edsm-hoeffding"):
+            m, secs = timed(learn_pdfa, acc, name, rejected=rej)  # edsm-hoeffding: eps 0.05
+        elif name == "dfasat":
+
+            def smallest():
+                nonlocal sat
+                fpta = build_fpta(acc, rej)
+                sat = dfasat_dfa(fpta)
+                return pdfa_on_dfa(fpta, sat.delta)
+
+            m, secs = timed(smallest)
+        elif name == "alergia-negative":
+            m, secs = timed(learn_pdfa, acc, "alergia-negative", eps=0.05, rejected=rej)
+        elif name == "alergia":
+            m, secs = timed(learn_pdfa, acc, "alergia", eps=0.05)
+        elif name in ("rpni", "aalpy-edsm"):
+            if name == "aalpy-edsm" and (not aalpy_edsm or spec.n_states > 20):
+                continue
+            run = run_RPNI if name == "rpni" else run_EDSM
+            with warnings.catch_warnings():
+                warnings.filterwarnings("ignore")
+                m, secs = timed(run, rpni_data(acc, rej), "dfa", print_info=False)
+            learned.append(scored(name, len(m.states), secs, dfa_accepts, m))
+            continue
+        else:
+            raise ValueError(f"unknown learner {name!r}; known: {', '.join(LEARNERS)}")
+        own[name] = m
+        learned.append(scored(name, m.n_states, secs, pdfa_accepts, m))
     for name, states, secs, fa, fr in learned:
         r = rates(fa, fr)
         train_rej_ok = None
-        own = {"alergia-negative": A, "edsm": E, "dfasat": S}
-        if name in own:
+        if name in own and name != "alergia":
             train_rej_ok = bool((~pdfa_accepts(own[name], rej)).all())
         rows.append(
             {
@@ -155,18 +165,20 @@ def run_one(spec: LabelledSpec, n_train: int, n_test: int = 1000, aalpy_edsm: bo
                 **{k: round(v, 4) for k, v in r.items()},
                 "check": r["accepted_rate"] >= 0.99 and r["rejected_rate"] >= 0.99,
                 "train_rejected_all_zero": train_rej_ok,
-                "exact": sat.exact if name == "dfasat" else None,
+                "exact": sat.exact if name == "dfasat" and sat is not None else None,
                 "seconds": round(secs, 3),
             }
         )
     return rows
 
 
-def main(n_trains=(1000, 10_000), seeds=(0, 1, 2), aalpy_edsm: bool = False, out: Path = OUT) -> dict:
+def main(
+    n_trains=(1000, 10_000), seeds=(0, 1, 2), aalpy_edsm: bool = False, out: Path = OUT, learners=LEARNERS
+) -> dict:
     rows = []
     for n_train in n_trains:
         for spec in suite(seeds):
-            for r in run_one(spec, n_train, aalpy_edsm=aalpy_edsm):
+            for r in run_one(spec, n_train, aalpy_edsm=aalpy_edsm, learners=learners):
                 rows.append(r)
                 print(
                     f"{r['target']:>16} N={n_train:>6} len {r['mean_length']:6.1f} {r['learner']:>16}: "
@@ -348,19 +360,24 @@ def gridworld(failures=(0, 10, 50), eps_values=("auto", 0.05), out: Path = OUT) 
                 ("synthesis-reach-edsm", {}),
                 ("synthesis-reach-edsm", {"smooth": 0.0}),
                 ("synthesis-reach-edsm", {"algo": "dfasat"}),
+                ("synthesis-reach-edsm", {"algo": "edsm-hoeffding"}),
             ):
-                if method == "synthesis-reach-edsm" and eps != eps_values[0]:
+                has_eps = method != "synthesis-reach-edsm" or extra.get("algo") == "edsm-hoeffding"
+                if not has_eps and eps != eps_values[0]:
                     continue  # EDSM and DFASAT have no eps: their rows are the same for every value
-                name = method + {"smooth": " smooth=0", "algo": " algo=dfasat"}.get(next(iter(extra), ""), "")
+                name = method + "".join(
+                    f" {k}={v:g}" if k == "smooth" else f" {k}={v}" for k, v in extra.items()
+                )
                 run = Path(d) / f"{f}-{len(rows)}"
-                lfd.train(method, data, seed=0, out=run, eval_episodes=20, eps=eps, **extra)
+                kw = {"eps": eps} if has_eps else {}  # edsm's and dfasat's eps must stay the default
+                lfd.train(method, data, seed=0, out=run, eval_episodes=20, **kw, **extra)
                 spec = lfd.learners.get(method).learner().spec(run)
                 for layout in ("SlipperyDistShift3-v0", "SlipperyDistShift3a-v0"):
                     placed = policy_for_env(load(run / "policy.json"), layout)
                     e = exact(placed.policy, envs.make_mdp(layout))
                     rows.append(
                         {
-                            "eps": "" if method == "synthesis-reach-edsm" else eps,
+                            "eps": eps if has_eps else "",
                             "failures": f,
                             "method": name,
                             "layout": layout,
@@ -420,6 +437,13 @@ if __name__ == "__main__":
     ap.add_argument(
         "--aalpy-edsm", action="store_true", help="also aalpy's run_EDSM (targets of <= 20 states)"
     )
+    ap.add_argument(
+        "--learners",
+        nargs="+",
+        choices=LEARNERS,
+        default=list(LEARNERS),
+        help="the learners to run (default all)",
+    )
     ap.add_argument("--out", default=str(OUT), help="the folder of the csv and json")
     ap.add_argument("--gridworld", action="store_true", help="item 4 on DistShift3a instead")
     ap.add_argument("--compare", action="store_true", help="item 4 in the comparison, with 50 failures")
@@ -455,4 +479,4 @@ if __name__ == "__main__":
     elif a.gridworld:
         gridworld(eps_values=tuple(e if e == "auto" else float(e) for e in a.eps), out=Path(a.out))
     else:
-        main(tuple(a.n_train), tuple(a.seeds), a.aalpy_edsm, Path(a.out))
+        main(tuple(a.n_train), tuple(a.seeds), a.aalpy_edsm, Path(a.out), tuple(a.learners))

@@ -12,7 +12,7 @@ import typer
 from automata import PDFA, Algo, PDFAError, TraceFileError, TraceFormat, learn_pdfa, read_traces, write_traces
 from automata.atomic import PNG, write_text_atomic
 from automata.draw import collapse_runs
-from automata.learn import NEGATIVE, PARAMETERLESS, check_eps, resolve_eps
+from automata.learn import NEGATIVE, PARAMETERLESS, check_eps, curve_algo, resolve_eps
 from automata.traces import guess_format
 from lfd.cli._util import emit_json, ends_at_once, fail, warn
 
@@ -78,8 +78,9 @@ def learn(
         None,
         "--eps",
         help="the learner's parameter: ALERGIA's Hoeffding confidence (smaller merges more; default "
-        "0.05), MDI's alpha (default 2/n) (edsm and dfasat have none); or auto (alergia, "
-        "mdi): chosen by 5-fold held-out likelihood of these traces",
+        "0.05; edsm-hoeffding's too), MDI's alpha (default 2/n) (edsm and dfasat have none); or auto "
+        "(alergia, mdi): chosen by 5-fold held-out likelihood of these traces (ALERGIA's, for "
+        "alergia-negative and edsm-hoeffding)",
     ),
     out: Path = typer.Option(..., "--out", help="the learned PDFA (JSON)"),
     dot: Path | None = typer.Option(
@@ -422,14 +423,16 @@ def select(
     data = [t for t, a in zip(every, accepted) if a]
     if len(data) < k:
         fail(f"{traces}: {len(data)} accepted traces are fewer than --k {k} folds")
+    curve = curve_algo(algo)  # alergia-negative, edsm-hoeffding: ALERGIA's, as --eps auto
     with ends_at_once():  # nothing is written while it learns
-        sel = select_eps(data, k=k, seed=seed, algo=algo)
-    d = sel.to_dict()
+        sel = select_eps(data, k=k, seed=seed, algo=curve)
+    d = {**sel.to_dict(), "algo": algo.value, "curve": curve.value}  # curve: the learner scored
     if json_:
         emit_json(d)
         return
+    whose = "" if curve is algo else f" ({curve.value}'s curve, which --eps auto uses)"
     typer.echo(
-        f"{algo.value}, {k}-fold held-out log-likelihood per symbol of {len(data)} traces ({sel.RULE})"
+        f"{algo.value}{whose}, {k}-fold held-out log-likelihood per symbol of {len(data)} traces ({sel.RULE})"
     )
     for v, st, m, se, ns in zip(sel.grid, sel.status, sel.mean, sel.se, sel.n_states):
         mark = "  <- chosen" if v == sel.chosen else ""

@@ -32,7 +32,7 @@ import numpy as np
 
 from automata import PDFA, Algo, learn_pdfa
 from automata.atomic import write_json_atomic
-from automata.learn import NEGATIVE, PARAMETERLESS
+from automata.learn import NEGATIVE, NEGATIVE_NAMES, PARAMETERLESS
 from envs import EnvSpec
 from lfd.demos import DemosError
 from lfd.learners.base import Fitted, Learner, setting, validate_fields
@@ -157,7 +157,8 @@ class SynthesisConfig:
         "accepted",
         "accepted: the demonstrations that reached the goal (a run that slid into lava is a rejected "
         "trace, not a specification); all: every demonstration; both: the ones that reached the goal "
-        "as accepted traces and the others as rejected ones (algo alergia-negative, edsm or dfasat)",
+        "as accepted traces and the others as rejected ones (algo alergia-negative, edsm, edsm-hoeffding or "
+        "dfasat)",
     )
     stutter: float = setting(
         0.0,
@@ -179,7 +180,7 @@ class SynthesisConfig:
             raise ValueError(f"learn_from must be accepted, all or both, got {self.learn_from!r}")
         if (self.learn_from == "both") != (Algo(self.algo) in NEGATIVE) and self.spec == "learned":
             raise ValueError(
-                "learn_from=both needs algo=alergia-negative, edsm or dfasat, the learners of rejected traces, and "
+                f"learn_from=both needs algo={NEGATIVE_NAMES}, the learners of rejected traces, and "
                 f"they need learn_from=both (got learn_from={self.learn_from}, algo={Algo(self.algo).value})"
             )
         if Algo(self.algo) in PARAMETERLESS and self.eps != EPS_DEFAULT:
@@ -246,9 +247,9 @@ class Synthesis(Learner):
                 log.warning(
                     "none of the %d demonstrations failed: %s",
                     len(demos),
-                    "alergia-negative learns ALERGIA's spec"
-                    if config.algo is Algo.alergia_negative
-                    else f"{config.algo.value} learns one state",
+                    f"{config.algo.value} learns one state"
+                    if config.algo in PARAMETERLESS
+                    else f"{config.algo.value} learns from the accepted ones alone",
                 )
         if not traces:
             raise DemosError(

@@ -3,7 +3,9 @@ DFAs from a complete sample, and the guarantee on rejected training traces."""
 
 import copy
 import itertools
+import math
 import sys
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -15,10 +17,24 @@ from automata.edsm import edsm_dfa
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
 
 
-def reference(accepted, rejected):
+def reference(accepted, rejected, eps=None):
     """Blue-fringe EDSM written plainly (nodes are prefixes; every candidate merge is made on a
-    deep copy): returns ``(red prefixes in the order they turned red, delta as {(i, x): j})``."""
+    deep copy): returns ``(red prefixes in the order they turned red, delta as {(i, x): j})``.
+
+    With ``eps``, ``edsm-hoeffding``: every state also holds the accepted traces that arrive
+    (``n``), end (``f``) and take each symbol (``e``), added up as states fold; a folded pair
+    whose counts are both above 0 must pass ALERGIA's Hoeffding test, and adds the smaller
+    count to the score."""
     acc, rej = set(map(tuple, accepted)), set(map(tuple, rejected))
+    mult = Counter(map(tuple, accepted))
+    arrive, end, take = Counter(), Counter(), Counter()
+    for t, k in mult.items():
+        end[t] += k
+        for j in range(len(t) + 1):
+            arrive[t[:j]] += k
+        for j in range(len(t)):
+            take[t[:j], t[j]] += k
+    bound = None if eps is None else math.sqrt(0.5 * math.log(2 / eps))
     alphabet = sorted({x for t in acc | rej for x in t})
     xi = {x: i for i, x in enumerate(alphabet)}
     kids, label = {(): {}}, {}
@@ -34,11 +50,22 @@ def reference(accepted, rejected):
 
     def merge(A, r, b, p, x):
         """Fold ``b`` (``p``'s ``x``-child) into ``r`` in ``A``; the score, or None on a conflict."""
-        kd, lab = A
+        kd, lab, cn = A
         kd[p][x] = r
         stack, score = [(r, b)], 0
         while stack:
             q, n = stack.pop()
+            n1, n2 = cn["n"][q], cn["n"][n]
+            if bound is not None and n1 > 0 and n2 > 0:
+                tol = bound * (1 / math.sqrt(n1) + 1 / math.sqrt(n2))
+                pairs = [(cn["f"][q], cn["f"][n])] + [(cn["e"][q, y], cn["e"][n, y]) for y in alphabet]
+                if any(abs(f1 / n1 - f2 / n2) > tol for f1, f2 in pairs):
+                    return None
+                score += min(n1, n2)
+            cn["n"][q] += n2
+            cn["f"][q] += cn["f"][n]
+            for y in alphabet:
+                cn["e"][q, y] += cn["e"][n, y]
             if n in lab:
                 if q not in lab:
                     lab[q] = lab[n]
@@ -56,7 +83,7 @@ def reference(accepted, rejected):
                     kd[q][y] = c
         return score
 
-    A = (kids, label)
+    A = (kids, label, {"n": arrive, "f": end, "e": take})
     red = [()]
     while True:
         blues = []
@@ -96,12 +123,17 @@ def random_labelled(seed):
     return acc, rej or [[*acc[0], syms[0], syms[0], syms[0], syms[0], syms[0], syms[0]]]
 
 
-@pytest.mark.parametrize("seed", range(40))
-def test_kernel_is_the_reference(seed):
+@pytest.mark.parametrize(
+    ("seed", "eps"),
+    [(s, e) for e in (None, 0.05) for s in range(40)] + [(s, e) for e in (0.5, 2.0) for s in range(10)],
+)
+def test_kernel_is_the_reference(seed, eps):
+    """Plain EDSM (eps None) and edsm-hoeffding (eps 0.05 on as many seeds; 0.5, and 2, where
+    the frequencies must be equal, on fewer)."""
     acc, rej = random_labelled(seed)
     f = build_fpta(acc, rej)
-    red, delta = edsm_dfa(f)
-    ref_red, ref_delta = reference(acc, rej)
+    red, delta = edsm_dfa(f, eps)
+    ref_red, ref_delta = reference(acc, rej, eps)
     assert [tuple(f.prefix(int(n))) for n in red] == ref_red
     got = {
         (i, x): int(delta[i, x])
@@ -112,7 +144,7 @@ def test_kernel_is_the_reference(seed):
     assert got == ref_delta
 
 
-@pytest.mark.parametrize("algo", ["edsm", "dfasat"])
+@pytest.mark.parametrize("algo", ["edsm", "edsm-hoeffding", "dfasat"])
 @pytest.mark.parametrize("seed", range(40))
 def test_rejected_training_traces_get_probability_zero(seed, algo):
     acc, rej = random_labelled(seed)
@@ -160,6 +192,36 @@ def test_known_targets_where_first_consistent_merging_fails():
         assert min(rn["accepted_rate"], rn["rejected_rate"]) < 0.99, (name, rn)
 
 
+def test_hoeffding_evidence_meets_the_check_where_edsm_misses_it():
+    """The study's 20-state DFA target (seed 0) and 10-state PDFA target (seed 2) from 1,000
+    traces of each label: edsm misses the issue's check, edsm-hoeffding (eps 0.05) meets it, with
+    every rejected training trace at probability 0."""
+    from labelled import make_problem, pdfa_accepts, rates
+    from study_negatives import suite
+
+    specs = {s.name: s for s in suite()}
+    for name in ("dfa-20x4-s0", "pdfa-10x4-s2"):
+        p = make_problem(specs[name], n_train=1000)
+        got = {}
+        for algo in ("edsm", "edsm-hoeffding"):
+            A = learn_pdfa(p.train_accepted, algo, rejected=p.train_rejected)
+            r = rates(pdfa_accepts(A, p.test_accepted), pdfa_accepts(A, p.test_rejected))
+            got[algo] = r["accepted_rate"] >= 0.99 and r["rejected_rate"] >= 0.99
+            assert not pdfa_accepts(A, p.train_rejected).any()
+        assert got == {"edsm": False, "edsm-hoeffding": True}, name
+
+
+def test_hoeffding_refuses_merges_of_different_frequencies():
+    """Without rejected traces plain EDSM merges everything into one state; edsm-hoeffding keeps
+    the root, where 90 of 100 accepted traces take ``a``, apart from its ``a``-child, where 90
+    of the 90 stop: the two stop rates differ far beyond the Hoeffding bound."""
+    acc = [["a"]] * 90 + [["b"]] * 10
+    assert learn_pdfa(acc, "edsm").n_states == 1
+    A = learn_pdfa(acc, "edsm-hoeffding", eps=0.05)
+    assert A.n_states > 1
+    assert A.prob(["a"]) == pytest.approx(0.9) and A.prob(["a", "a"]) == 0
+
+
 def test_probabilities_are_the_accepted_frequencies():
     """``a`` 3 times and ``a a`` once accepted, ``b`` and ``a b`` rejected: merging ``a`` into the
     root has the most evidence (``a a`` with ``a``, ``a b`` with ``b``), then ``b`` cannot merge
@@ -179,6 +241,11 @@ def test_same_data_same_result_and_bad_input():
     assert np.array_equal(a.delta, b.delta) and np.array_equal(a.P, b.P) and np.array_equal(a.F, b.F)
     with pytest.raises(ValueError, match="no parameter"):
         learn_pdfa(acc, Algo.edsm, eps=0.05, rejected=rej)
+    h = [learn_pdfa(acc, "edsm-hoeffding", eps=0.3, rejected=rej) for _ in range(2)]
+    assert np.array_equal(h[0].delta, h[1].delta) and np.array_equal(h[0].P, h[1].P)
+    for bad in (0, 2.5, -1):
+        with pytest.raises(ValueError, match=r"\(0, 2\]"):
+            learn_pdfa(acc, "edsm-hoeffding", eps=bad, rejected=rej)
     with pytest.raises(ValueError, match="both accepted and rejected"):
         learn_pdfa([["a"]], "edsm", rejected=[["a"]])
 

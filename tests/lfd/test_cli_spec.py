@@ -105,9 +105,9 @@ def test_rejected_traces_are_not_learned_as_accepted(tmp_path):
     assert r.exit_code == 2 and "labelled rejected" in r.stderr and not (tmp_path / "t.json").exists()
 
 
-@pytest.mark.parametrize("algo", ["alergia-negative", "edsm", "dfasat"])
+@pytest.mark.parametrize("algo", ["alergia-negative", "edsm", "edsm-hoeffding", "dfasat"])
 def test_learners_of_rejected_traces_learn_from_them(tmp_path, algo):
-    """--algo alergia-negative / edsm / dfasat use the rejected traces of the file: each gets probability 0."""
+    """--algo alergia-negative / edsm / edsm-hoeffding / dfasat use the rejected traces of the file: each gets probability 0."""
     from automata import PDFA, read_labelled_traces
 
     p = tmp_path / "stamina.abbadingo"
@@ -123,7 +123,7 @@ def test_learners_of_rejected_traces_learn_from_them(tmp_path, algo):
     assert [A.prob(t) > 0 for t in traces] == accepted
 
 
-@pytest.mark.parametrize("algo", ["alergia-negative", "edsm", "dfasat"])
+@pytest.mark.parametrize("algo", ["alergia-negative", "edsm", "edsm-hoeffding", "dfasat"])
 @pytest.mark.parametrize(
     "name, content, line",
     [
@@ -162,6 +162,37 @@ def test_parameterless_learners_refuse_eps(tmp_path, algo):
     )
     assert r.exit_code == 2 and f"{algo} has no parameter" in r.stderr and "Traceback" not in r.output
     assert not (tmp_path / "s.json").exists()
+
+
+def test_edsm_hoeffding_takes_eps_and_auto_uses_alergias_curve(tmp_path):
+    """--algo edsm-hoeffding: --eps is its Hoeffding confidence (default 0.05, the PDFA the
+    library learns with it), out of (0, 2] is one error line, and auto is what ALERGIA's held-out
+    curve on the accepted traces chooses."""
+    from automata import PDFA, isomorphic, learn_pdfa, select_eps
+
+    acc = [["a"] * n + ["b"] for n in (1, 2, 2, 3, 3, 3, 4, 5, 1, 2)]
+    rej = [["b"], ["a", "a", "a", "a", "a", "a", "b"], ["a", "b", "b"]]
+    p = tmp_path / "t.abbadingo"
+    rows = [(1, t) for t in acc] + [(0, t) for t in rej]
+    p.write_text(f"{len(rows)} 2\n" + "".join(" ".join([str(a), str(len(t)), *t]) + "\n" for a, t in rows))
+    out = tmp_path / "s.json"
+    for eps, want in ((None, 0.05), ("0.5", 0.5), ("auto", select_eps(acc, k=5, algo="alergia").chosen)):
+        args = ["spec", "learn", str(p), "--algo", "edsm-hoeffding", "--out", str(out), "--json"]
+        r = runner.invoke(app, args + ([] if eps is None else ["--eps", eps]))
+        assert r.exit_code == 0, r.output
+        info = json.loads(r.stdout)
+        assert info["eps"] == want and info["rejected_learned_from"] == 3
+        assert isomorphic(PDFA.load(out), learn_pdfa(acc, "edsm-hoeffding", eps=want, rejected=rej))
+        assert all(PDFA.load(out).prob(t) == 0 for t in rej)
+    r = runner.invoke(app, ["spec", "select", str(p), "--algo", "edsm-hoeffding", "--json"])
+    sel = json.loads(r.stdout)  # the curve that auto chose from: ALERGIA's on the accepted traces
+    assert sel["algo"] == "edsm-hoeffding" and sel["curve"] == "alergia" and sel["chosen"] == info["eps"]
+    out.unlink()
+    r = runner.invoke(
+        app, ["spec", "learn", str(p), "--algo", "edsm-hoeffding", "--eps", "3", "--out", str(out)]
+    )
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.exit_code == 2 and len(lines) == 1 and "(0, 2]" in lines[0] and not out.exists(), r.output
 
 
 def test_json_reports_the_eps_that_auto_chose(tmp_path):

@@ -1,8 +1,8 @@
 """Traces, the PDFA type, and passive learners (native ALERGIA and MDI; aalpy's ALERGIA).
 
 Entry points: :func:`learn_pdfa` (one per algorithm through :class:`Algo`,
-``eps="auto"`` for model selection, ``rejected=`` for ``edsm``, ``dfasat`` and ``alergia-negative``, which
-learn from accepted and rejected traces), :func:`select_eps` (the held-out curve),
+``eps="auto"`` for model selection, ``rejected=`` for ``edsm``, ``edsm-hoeffding``, ``dfasat`` and
+``alergia-negative``, which learn from accepted and rejected traces), :func:`select_eps` (the held-out curve),
 :class:`SmoothedPDFA` / :func:`smoothed_log_prob` (smoothing for scoring),
 :class:`PDFA`, :class:`DFA` and :func:`load_spec` (hand-written specifications),
 :func:`build_fpta` (the prefix tree), :func:`read_traces` / :func:`read_labelled_traces` /

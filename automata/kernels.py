@@ -826,7 +826,7 @@ def edsm(first_child, n_children, sym, stops, neg, K, count, log_term):
                 c = first_child[n] + j
                 ec[n, sym[c]] = count[c]
     log_n = np.empty((M + 1, 3) if use_h else (1, 3), dtype=np.int64)
-    log_e = np.empty((M * K + 1, 2) if use_h else (1, 2), dtype=np.int64)
+    log_e = np.empty((M + 1, 2) if use_h else (1, 2), dtype=np.int64)  # one row per folded tree edge
     C = np.full((M, K), -1, dtype=np.int64)
     for n in range(M):
         for j in range(n_children[n]):

@@ -47,9 +47,9 @@ Learners (:class:`Algo`):
   accepted traces' counts (``eps``, default 0.05) and whose evidence also counts the accepted
   traces a merge folds together (:mod:`automata.edsm`, "edsm-hoeffding"; the frequencies are
   ALERGIA's evidence, Carrasco and Oncina, ICGI 1994). On the known targets it meets the check
-  on more of them than ``edsm`` at 1,000 and at 10,000 traces per label, at 2 to 3 times the
-  time; on the gridworld it keeps the demonstrations' lengths, as ALERGIA (README, "Accepted and
-  rejected traces"). With ``eps="auto"``, ALERGIA's held-out curve on the
+  on more of them than ``edsm`` at 1,000 and at 10,000 traces per label, in about 2 and 3 times
+  ``edsm``'s time; on the gridworld's demonstrations the Hoeffding test keeps ALERGIA's states
+  (the demonstrations' lengths) where ``edsm`` learns two (README, "Accepted and rejected traces"). With ``eps="auto"``, ALERGIA's held-out curve on the
   accepted traces chooses it, as for ``alergia-negative``.
 * ``dfasat``: exact identification (:mod:`automata.dfasat`; Heule and Verwer, ICGI 2010):
   the *smallest* DFA consistent with the accepted and rejected traces, found by a SAT
@@ -331,7 +331,7 @@ def learn_pdfa(
             f"use {NEGATIVE_NAMES} to learn from the {len(rejected)} rejected ones"
         )
     if eps is not None and algo in PARAMETERLESS:
-        raise ValueError(f"{algo.value} has no parameter; eps={eps!r} is for alergia and mdi")
+        raise ValueError(f"{algo.value} has no parameter; eps={eps!r} is for the learners that have one")
     if algo in PARAMETERLESS and not rejected:
         log.warning(
             "%s without rejected traces: one state that accepts them all is consistent, so it learns one state",

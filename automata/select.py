@@ -49,7 +49,7 @@ from itertools import chain
 import numpy as np
 
 from automata.fpta import fpta_from_codes, sorted_alphabet
-from automata.learn import PARAMETERLESS, Algo, check_eps, learn_fpta, learn_pdfa
+from automata.learn import PARAMETERLESS, Algo, check_eps, curve_algo, learn_fpta, learn_pdfa
 from automata.merging import TooManyStates
 from automata.smoothing import SmoothedPDFA, Smoothing
 
@@ -185,7 +185,10 @@ def select_eps(
         k: folds, ``2 <= k <= len(traces)``.
         seed: seeds the fold assignment (same seed, same result).
         algo: the learner (:class:`~automata.learn.Algo`); native learners build
-            one prefix tree per fold for the whole grid.
+            one prefix tree per fold for the whole grid. For ``alergia-negative`` and
+            ``edsm-hoeffding``, whose ``eps`` is ALERGIA's and which :func:`learn_pdfa` gives
+            ALERGIA's choice with ``eps="auto"``, it is ALERGIA's curve
+            (:func:`~automata.learn.curve_algo`; the result's ``algo`` says ``alergia``).
         smoothing: how held-out folds are scored (default :class:`~automata.smoothing.Smoothing`).
         patience: stop after this many values in a row below the best (None, the
             default: never; ALERGIA's curve is not unimodal on small samples).
@@ -199,6 +202,7 @@ def select_eps(
     algo = Algo(algo)
     if algo in PARAMETERLESS:
         raise ValueError(f"{algo.value} has no parameter to select")
+    algo = curve_algo(algo)
     smoothing = smoothing or Smoothing()
     traces = [t if isinstance(t, list) else list(t) for t in traces]
     n = len(traces)

@@ -30,7 +30,8 @@ miss the check even if they find the target's states exactly). The summary count
 the traces cover (``covered``: ``ceiling_support >= 0.99``) and those of them meeting the check. Seconds are wall time of the learning call alone.
 
 Writes ``runs/issue19/study_negatives.csv`` and ``.json``; prints the table. Run:
-``.venv/bin/python bench/study_negatives.py`` (``--n-train 1000 --seeds 0`` for a quick look; ``--learners edsm edsm-hoeffding`` runs only those).
+``.venv/bin/python bench/study_negatives.py`` (``--n-train 1000 --seeds 0`` for a quick look; ``--learners edsm edsm-hoeffding`` runs only those and
+writes ``study_negatives-edsm-edsm-hoeffding.csv`` and ``.json``).
 
 ``--gridworld`` runs item 4 instead (:func:`gridworld`): synthesis on DistShift1 from 100
 demonstrations of the exact optimal policy (seed 0) and ``F`` failures of the same policy with 30%
@@ -142,10 +143,13 @@ def run_one(
         elif name in ("rpni", "aalpy-edsm"):
             if name == "aalpy-edsm" and (not aalpy_edsm or spec.n_states > 20):
                 continue
-            run = run_RPNI if name == "rpni" else run_EDSM
+
+            def aalpy(run):  # the data built inside the clock, as before
+                return run(rpni_data(acc, rej), "dfa", print_info=False)
+
             with warnings.catch_warnings():
                 warnings.filterwarnings("ignore")
-                m, secs = timed(run, rpni_data(acc, rej), "dfa", print_info=False)
+                m, secs = timed(aalpy, run_RPNI if name == "rpni" else run_EDSM)
             learned.append(scored(name, len(m.states), secs, dfa_accepts, m))
             continue
         else:
@@ -188,8 +192,12 @@ def main(
                     + ("  check" if r["check"] else ""),
                     flush=True,
                 )
+    if not rows:
+        raise SystemExit("no rows: aalpy-edsm runs only with --aalpy-edsm, on targets of at most 20 states")
+    # a subset of the learners writes its own files, beside the full study's
+    stem = "study_negatives" if tuple(learners) == LEARNERS else "study_negatives-" + "-".join(learners)
     out.mkdir(parents=True, exist_ok=True)
-    with open(out / "study_negatives.csv", "w", newline="") as fh:
+    with open(out / f"{stem}.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
@@ -208,7 +216,7 @@ def main(
                 "mean_bcr": round(sum(r["bcr"] for r in sel) / len(sel), 4),
                 "seconds": round(sum(r["seconds"] for r in sel), 2),
             }
-    (out / "study_negatives.json").write_text(json.dumps({"rows": rows, "summary": summary}, indent=1) + "\n")
+    (out / f"{stem}.json").write_text(json.dumps({"rows": rows, "summary": summary}, indent=1) + "\n")
     print()
     print(
         "| learner | N per label | targets meeting the check (>= 99% / >= 99%) | of those whose traces "
@@ -223,7 +231,7 @@ def main(
         )
     print()
     print(shape_table(rows))
-    print(f"wrote {out / 'study_negatives.csv'}")
+    print(f"wrote {out / f'{stem}.csv'}")
     return summary
 
 

@@ -79,8 +79,8 @@ def learn(
         "--eps",
         help="the learner's parameter: ALERGIA's Hoeffding confidence (smaller merges more; default "
         "0.05; edsm-hoeffding's too), MDI's alpha (default 2/n) (edsm and dfasat have none); or auto "
-        "(alergia, mdi): chosen by 5-fold held-out likelihood of these traces (ALERGIA's, for "
-        "alergia-negative and edsm-hoeffding)",
+        "(every learner with a parameter): chosen by 5-fold held-out likelihood of the accepted traces "
+        "(by ALERGIA's curve for alergia-negative and edsm-hoeffding)",
     ),
     out: Path = typer.Option(..., "--out", help="the learned PDFA (JSON)"),
     dot: Path | None = typer.Option(
@@ -294,6 +294,8 @@ def sample(
     if not A.can_stop():
         fail(f"{spec}: no state that can stop is reachable, so the PDFA has no trace to sample")
     if out is not None:
+        if out.suffix.lower() not in TRACE_SUFFIXES:  # so that the file it writes can be replaced later
+            fail(f"--out {out}: name the trace file {', '.join(TRACE_SUFFIXES[:-1])} or {TRACE_SUFFIXES[-1]}")
         check_output_file(out, "trace file", _looks_like_traces)
     try:
         traces = A.sample(n, np.random.default_rng(seed), max_len=max_len)
@@ -315,8 +317,9 @@ def sample(
             typer.echo(line)
 
 
-#: The suffixes of a trace file that ``spec sample --out`` may replace: any text reads as plain-text
-#: traces, so a file of another suffix (``README.md``, ``notes``) is never taken for one.
+#: The suffixes of ``spec sample --out`` (it refuses others, and replaces only such a file): any text
+#: reads as plain-text traces, so a file of another suffix (``README.md``, ``notes``) is never taken
+#: for one, and every file it writes can be replaced by a later run.
 TRACE_SUFFIXES = (".jsonl", ".json", ".ndjson", ".abbadingo", ".abb", ".dat", ".txt", ".traces")
 
 
@@ -414,7 +417,8 @@ def select(
     json_: bool = typer.Option(False, "--json"),
 ) -> None:
     """The held-out curve that `--eps auto` chooses from: k-fold held-out log-likelihood per
-    symbol of the traces, for every value of the learner's grid (on these traces only)."""
+    symbol of the accepted traces, for every value of the learner's grid (on these traces only;
+    ALERGIA's curve for alergia-negative and edsm-hoeffding)."""
     from automata import select_eps
 
     if algo in PARAMETERLESS:

@@ -218,7 +218,7 @@ def test_hoeffding_refuses_merges_of_different_frequencies():
     acc = [["a"]] * 90 + [["b"]] * 10
     assert learn_pdfa(acc, "edsm").n_states == 1
     A = learn_pdfa(acc, "edsm-hoeffding", eps=0.05)
-    assert A.n_states > 1
+    assert A.n_states == 2  # the root, and the state where a or b leads and every trace stops
     assert A.prob(["a"]) == pytest.approx(0.9) and A.prob(["a", "a"]) == 0
 
 

@@ -356,20 +356,33 @@ def test_draw_replaces_its_own_picture_and_nothing_else(work, tmp_path, suffix):
 
 
 def test_spec_sample_does_not_replace_a_text_file_of_another_kind(tmp_path):
-    """Any text reads as plain-text traces, so only a trace file's suffix makes a file replaceable."""
+    """Any text reads as plain-text traces, so --out must have a trace file's suffix: a file of
+    another name is refused, new or not (so a file it wrote can always be replaced), and a trace
+    file it wrote is replaced by the next run; a file of a trace suffix that is no trace file is
+    kept."""
     from automata import pdfa_from_table
 
     spec = tmp_path / "s.json"
     pdfa_from_table(["a"], {0: {"a": (0.9, 0)}}, {0: 0.1}).save(spec)
-    for name in ("README.md", "notes"):
+    for name in ("README.md", "notes", "new-samples", "new.csv"):
         f = tmp_path / name
-        f.write_text("my notes\n")
-        one_error_line(run("spec", "sample", spec, "--out", f, "--format", "jsonl"), "is not a trace file")
-        assert f.read_text() == "my notes\n"
-    old = tmp_path / "old.jsonl"
-    assert run("spec", "sample", spec, "--out", old, "--seed", "1").exit_code == 0
-    r = run("spec", "sample", spec, "--out", old, "--seed", "2")
-    assert r.exit_code == 0, r.output
+        if not name.startswith("new"):
+            f.write_text("my notes\n")
+        one_error_line(
+            run("spec", "sample", spec, "--out", f, "--format", "jsonl"), "name the trace file .jsonl"
+        )
+        if name.startswith("new"):
+            assert not f.exists()
+        else:
+            assert f.read_text() == "my notes\n"
+    bad = tmp_path / "data.json"
+    bad.write_text('{"format": "lfd-pdfa"}\n')
+    one_error_line(run("spec", "sample", spec, "--out", bad), "is not a trace file")
+    assert bad.read_text() == '{"format": "lfd-pdfa"}\n'
+    for old in (tmp_path / "old.jsonl", tmp_path / "old.abbadingo"):  # (it may sample an empty trace)
+        assert run("spec", "sample", spec, "--out", old, "--seed", "1").exit_code == 0
+        r = run("spec", "sample", spec, "--out", old, "--seed", "2")
+        assert r.exit_code == 0, r.output
 
 
 def test_spec_sample_refuses_an_empty_trace_in_plain_text(tmp_path):

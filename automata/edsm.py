@@ -52,7 +52,7 @@ red-blue order, turning red a blue state without a consistent merge, the PDFA) i
 consistency with the labels is EDSM's too, so every rejected training trace still gets
 probability 0. Measured on the known targets, it meets the check of 99% on 16 of 27 with 1,000
 traces per label (``edsm``: 14) and on 25 of 27 with 10,000 (``edsm``: 24), losing none that
-``edsm`` meets, in 1.9 and 3.2 times ``edsm``'s time. On the gridworld's near-identical
+``edsm`` meets, in 1.9 and 3.3 times ``edsm``'s time. On the gridworld's near-identical
 demonstrations the frequencies record the demonstrations' lengths, so the Hoeffding test keeps
 ALERGIA's 15 to 17 states where ``edsm`` learns 2 (README, "Accepted and rejected traces").
 

@@ -12,7 +12,7 @@ import typer
 from automata import PDFA, Algo, PDFAError, TraceFileError, TraceFormat, learn_pdfa, read_traces, write_traces
 from automata.atomic import PNG, write_text_atomic
 from automata.draw import collapse_runs
-from automata.learn import NEGATIVE, PARAMETERLESS, check_eps, curve_algo, resolve_eps
+from automata.learn import NEGATIVE, PARAMETERLESS, check_eps, resolve_eps
 from automata.traces import guess_format
 from lfd.cli._util import emit_json, ends_at_once, fail, warn
 
@@ -427,9 +427,9 @@ def select(
     data = [t for t, a in zip(every, accepted) if a]
     if len(data) < k:
         fail(f"{traces}: {len(data)} accepted traces are fewer than --k {k} folds")
-    curve = curve_algo(algo)  # alergia-negative, edsm-hoeffding: ALERGIA's, as --eps auto
     with ends_at_once():  # nothing is written while it learns
-        sel = select_eps(data, k=k, seed=seed, algo=curve)
+        sel = select_eps(data, k=k, seed=seed, algo=algo)
+    curve = sel.algo  # the learner scored: ALERGIA for alergia-negative and edsm-hoeffding, as --eps auto
     d = {**sel.to_dict(), "algo": algo.value, "curve": curve.value}  # curve: the learner scored
     if json_:
         emit_json(d)

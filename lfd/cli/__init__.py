@@ -80,7 +80,8 @@ class LazyGroup(TyperGroup):
                 raise
             from lfd.cli._util import fail
 
-            fail(str(e).strip("'\""))
+            # str() of a KeyError is the repr of its message; its message is what to print
+            fail(e.args[0] if isinstance(e, KeyError) and len(e.args) == 1 else str(e))
 
     def list_commands(self, ctx) -> list[str]:
         return [*super().list_commands(ctx), *LAZY_COMMANDS]

@@ -41,6 +41,15 @@ def ends_at_once() -> Iterator[None]:
                 signal.signal(s, h)
 
 
+def check_address(address: str | None) -> None:
+    """One error line and exit code 2 if nothing answers at the Ray cluster ``address`` (before
+    anything is written; :func:`lfd.experiments.executor.unreachable`)."""
+    from lfd.experiments.executor import unreachable
+
+    if address is not None and (why := unreachable(address)) is not None:
+        fail(f"--address {address}: {why}")
+
+
 def warn(msg: str) -> None:
     """Print ``warning: msg`` on stderr."""
     typer.secho(f"warning: {msg}", err=True, fg=typer.colors.YELLOW)

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import typer
 
-from lfd.cli._util import console, fail, spec_or_fail, warn
+from lfd.cli._util import check_address, console, fail, spec_or_fail, warn
 from lfd.cli.progress import progress_bar, stage_line
 
 
@@ -173,6 +173,7 @@ def compare(
         failures,
         failure_epsilon,
     )
+    check_address(address)
     check_output_dir(out, "comparison results", ("config.json", "results.md"))
     on_stage = _stage_reporter()
     with progress_bar("compare pipelines", len(cfg.pipelines())) as bar:

@@ -9,7 +9,7 @@ from pathlib import Path
 import typer
 from typer.core import TyperGroup
 
-from lfd.cli._util import emit_json, fail
+from lfd.cli._util import check_address, emit_json, fail
 
 
 class SweepGroup(TyperGroup):
@@ -51,6 +51,7 @@ def run(
     if workers < 1:
         fail(f"--workers must be at least 1, got {workers}")
     sp = load_spec(spec)
+    check_address(address)
     out = out or Path("runs") / "sweeps" / sp.name
     check_output_dir(out, "sweep results", ("cells", "results.csv"))
     lines = not sys.stderr.isatty()

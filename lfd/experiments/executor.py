@@ -192,6 +192,37 @@ class RayStartError(RuntimeError):
     """Ray could not start a local cluster or reach the one at ``--address``."""
 
 
+#: Seconds to wait for a TCP connection to ``--address`` before giving up on it.
+PROBE_TIMEOUT_S = 5.0
+
+
+def unreachable(address: str, timeout: float = PROBE_TIMEOUT_S) -> str | None:
+    """Why nothing answers at a Ray ``address`` of the form ``HOST:PORT`` or ``ray://HOST:PORT``,
+    or None if a TCP connection to it opens within ``timeout`` seconds (or the address has no
+    port, such as ``auto``, and Ray's own lookup decides).
+
+    Without this check, ``ray.init`` retries a dead address 20 times
+    (``RAY_NUM_REDIS_GET_RETRIES``) in silence: a sweep on a port where nothing listened was
+    still waiting after 10 minutes."""
+    import socket
+
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not sep or not host or not port.isdigit():
+        return None
+    host = host.strip("[]")  # [::1]:6379
+    try:
+        with socket.create_connection((host, int(port)), timeout=timeout):
+            return None
+    except socket.gaierror:
+        return f"unknown host {host!r}"
+    except ConnectionRefusedError:
+        return f"nothing listens on port {port} of {host} (connection refused; start a cluster there with `ray start --head --port {port}`)"
+    except TimeoutError:
+        return f"no answer from {host}:{port} within {timeout:g} s"
+    except OSError as e:
+        return f"{host}:{port} is unreachable ({e.strerror or e})"
+
+
 def ray_init(workers: int, address: str | None) -> bool:
     """Connect to the Ray cluster at ``address``, or start a local one with ``workers`` CPUs.
 
@@ -205,6 +236,8 @@ def ray_init(workers: int, address: str | None) -> bool:
 
     if ray.is_initialized():
         return False
+    if address is not None and (why := unreachable(address)) is not None:
+        raise RayStartError(f"Ray could not reach the cluster at {address}: {why}")
     os.environ.setdefault("RAY_AUTH_MODE", "disabled")  # a local, single-user machine or a private cluster
     kw: dict = {"include_dashboard": False, "log_to_driver": False, "configure_logging": False}
     # ray.init installs its own SIGTERM handler, which prints a C++ stack trace and exits 1 without

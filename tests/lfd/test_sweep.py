@@ -73,6 +73,50 @@ def test_a_malformed_spec_names_the_file_and_the_key(tmp_path):
         assert r.exit_code == 2 and len(r.stderr.strip().splitlines()) == 1 and key in r.stderr, r.output
 
 
+def free_port() -> int:
+    """A TCP port of 127.0.0.1 where nothing listens (bound, read, closed)."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_unreachable_tells_why_nothing_answers_at_an_address():
+    import socket
+
+    from lfd.experiments.executor import unreachable
+
+    port = free_port()
+    for address in (f"127.0.0.1:{port}", f"ray://127.0.0.1:{port}"):
+        assert "connection refused" in unreachable(address) and f"--port {port}" in unreachable(address)
+    assert unreachable("nosuchhost.invalid:6379") == "unknown host 'nosuchhost.invalid'"
+    with socket.socket() as s:  # something listens: Ray's own connection decides the rest
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        assert unreachable(f"127.0.0.1:{s.getsockname()[1]}") is None
+        assert unreachable(f"ray://127.0.0.1:{s.getsockname()[1]}") is None
+    for address in ("auto", "local", "127.0.0.1", "host:port"):  # no port: Ray's lookup
+        assert unreachable(address) is None
+
+
+def test_an_address_where_nothing_listens_is_one_error_line_not_ray_s_retries(tmp_path):
+    """ray.init retries a dead address for more than 10 minutes in silence; the sweep and the comparison
+    check it first (a TCP connection) and stop with one line naming the address, before they
+    write anything; so does the library's Ray backend."""
+    from lfd.experiments.executor import RayStartError, ray_init
+
+    port = free_port()
+    p = spec_file(tmp_path)
+    for args in (["sweep", str(p)], ["compare", "--tiny"]):
+        r = runner.invoke(app, [*args, "--address", f"127.0.0.1:{port}", "--out", str(tmp_path / args[0])])
+        assert r.exit_code == 2 and len(r.stderr.strip().splitlines()) == 1, r.output
+        assert f"--address 127.0.0.1:{port}: nothing listens on port {port}" in r.stderr, r.stderr
+        assert not (tmp_path / args[0]).exists()
+    with pytest.raises(RayStartError, match=f"the cluster at 127.0.0.1:{port}: nothing listens"):
+        ray_init(1, f"127.0.0.1:{port}")
+
+
 def test_a_second_run_redoes_nothing(tmp_path):
     spec = load_spec(spec_file(tmp_path))
     first = run_sweep(spec, tmp_path / "out", workers=1)

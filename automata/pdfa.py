@@ -375,31 +375,44 @@ class PDFA:
                 )
             from automata.traces import check_symbol
 
+            def index(v, what: str) -> int:  # int() would take true, 3.5 and "2"
+                if not isinstance(v, int) or isinstance(v, bool):
+                    raise PDFAError(f"{what} must be an integer, got {v!r}")
+                return v
+
+            def number(v, what: str) -> float:
+                if not isinstance(v, int | float) or isinstance(v, bool):
+                    raise PDFAError(f"{what} must be a number, got {v!r}")
+                return float(v)
+
+            if not isinstance(d["alphabet"], list):
+                raise PDFAError(f"'alphabet' must be a list of symbols, got {d['alphabet']!r}")
             alphabet = tuple(d["alphabet"])
             for s in alphabet:
                 why = check_symbol(s)
                 if why is not None:
                     raise PDFAError(f"alphabet: {why}")
-            Q = int(d["n_states"])
+            Q = index(d["n_states"], "'n_states'")
             if not isinstance(d["stop"], list) or len(d["stop"]) != Q:
                 raise PDFAError(f"'stop' must list one probability per state ({Q})")
+            stop = [number(f, f"'stop'[{q}]") for q, f in enumerate(d["stop"])]
             idx = {s: i for i, s in enumerate(alphabet)}
             P = np.zeros((Q, len(alphabet)))
             delta = np.full((Q, len(alphabet)), -1, dtype=np.int64)
             for q, sym, p, q2 in d["transitions"]:
                 if sym not in idx:
                     raise PDFAError(f"transition on {sym!r}, which is not in the alphabet")
-                q, q2 = int(q), int(q2)
+                q, q2 = index(q, "a transition's source"), index(q2, "a transition's target")
                 if not (0 <= q < Q and 0 <= q2 < Q):
                     raise PDFAError(f"transition {[q, sym, p, q2]} names a state outside 0..{Q - 1}")
-                P[q, idx[sym]] = float(p)
+                P[q, idx[sym]] = number(p, f"the probability of transition {[q, sym, p, q2]}")
                 delta[q, idx[sym]] = q2
             return cls(
                 alphabet=alphabet,
                 delta=delta,
                 P=P,
-                F=np.asarray(d["stop"], dtype=float),
-                q0=int(d["initial"]),
+                F=np.asarray(stop, dtype=float),
+                q0=index(d["initial"], "'initial'"),
             )
         except PDFAError as e:
             raise PDFAError(f"{source}: {e}") from None

@@ -42,7 +42,22 @@ from automata.atomic import atomic_path
 
 Trace = list[str]
 RESERVED = ("<init>", "<stop>")
-_DECODER = json.JSONDecoder()
+
+
+class _DuplicateKey(ValueError):
+    pass
+
+
+def _no_duplicate_keys(pairs: list[tuple[str, object]]) -> dict:
+    """A JSON object's pairs as a dict; a key given twice is an error (``json`` keeps the last)."""
+    d = dict(pairs)
+    if len(d) < len(pairs):
+        twice = next(k for i, (k, _) in enumerate(pairs) if k in dict(pairs[:i]))
+        raise _DuplicateKey(f"the key {twice!r} is given twice")
+    return d
+
+
+_DECODER = json.JSONDecoder(object_pairs_hook=_no_duplicate_keys)
 
 
 class TraceFormat(str, Enum):
@@ -112,7 +127,8 @@ def check_symbol(s) -> str | None:
 
 
 def open_text(p: Path):
-    """A text handle on ``p``: UTF-8, gunzipped on the fly when the file is gzip-compressed.
+    """A text handle on ``p``: UTF-8, gunzipped on the fly when the file is gzip-compressed. A
+    byte-order mark at the start (Windows editors write one) is skipped, as YAML readers do.
 
     Raises :class:`TraceFileError` for a folder or a file that cannot be opened."""
     import gzip
@@ -123,8 +139,8 @@ def open_text(p: Path):
         with open(p, "rb") as fh:
             magic = fh.read(2)
         if magic == b"\x1f\x8b":
-            return gzip.open(p, "rt", encoding="utf-8")
-        return open(p, encoding="utf-8")
+            return gzip.open(p, "rt", encoding="utf-8-sig")
+        return open(p, encoding="utf-8-sig")
     except OSError as e:
         raise TraceFileError(p, None, f"cannot open: {e.strerror or e}") from None
 
@@ -235,6 +251,8 @@ def _iter_lines(p: Path, fmt: TraceFormat, fh, pos: list[int]) -> Iterator[tuple
                 tr, end = _DECODER.raw_decode(line)
             except json.JSONDecodeError as e:
                 raise TraceFileError(p, lineno, f"not valid JSON ({e.msg} at column {e.colno})") from None
+            except _DuplicateKey as e:
+                raise TraceFileError(p, lineno, str(e)) from None
             except ValueError as e:  # e.g. an integer of more than 4300 digits
                 raise TraceFileError(p, lineno, f"not valid JSON ({str(e).split(';')[0]})") from None
             except RecursionError:

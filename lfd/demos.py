@@ -588,6 +588,16 @@ def save_demos(demos: Demos, out_dir: str | Path) -> Path:
     return out
 
 
+def _indices(values, mp: Path, i: int, what: str) -> np.ndarray:
+    """A trajectory's states or actions as int64; floats (``29.5``) and booleans are refused,
+    where ``np.asarray(..., dtype=int64)`` would truncate them."""
+    if not isinstance(values, list) or not all(
+        isinstance(v, int) and not isinstance(v, bool) for v in values
+    ):
+        raise DemosError(f"{mp}: trajectory {i}: every {what} must be an integer index")
+    return np.asarray(values, dtype=np.int64)
+
+
 def load_demos(demos_dir: str | Path, env: str | EnvSpec | None = None) -> Demos:
     """Read a demonstrations directory; check it exists, is non-empty and (if given) was
     recorded on ``env`` (the same map and dynamics). Raises :class:`DemosError` otherwise."""
@@ -601,8 +611,8 @@ def load_demos(demos_dir: str | Path, env: str | EnvSpec | None = None) -> Demos
         )
     try:
         meta = json.loads(mp.read_text())
-        states = [np.asarray(s, dtype=np.int64) for s in meta.pop("states")]
-        actions = [np.asarray(a, dtype=np.int64) for a in meta.pop("actions")]
+        states = [_indices(s, mp, i, "state") for i, s in enumerate(meta.pop("states"))]
+        actions = [_indices(a, mp, i, "action") for i, a in enumerate(meta.pop("actions"))]
         rewards = [np.asarray(r, dtype=np.float32) for r in meta.pop("rewards")]
         labels = meta.pop("labels")
         rec = EnvSpec.from_dict(meta.pop("env"), source=str(mp))
@@ -610,6 +620,8 @@ def load_demos(demos_dir: str | Path, env: str | EnvSpec | None = None) -> Demos
             EnvSpec.from_dict(e, source=f"{mp} (layouts[{i}])") for i, e in enumerate(meta.pop("layouts", []))
         )
         layout_of = [int(i) for i in meta.pop("layout_of", [])]
+    except DemosError:
+        raise
     except LayoutError as e:
         raise DemosError(str(e)) from None
     except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError, ValueError) as e:
@@ -622,15 +634,23 @@ def load_demos(demos_dir: str | Path, env: str | EnvSpec | None = None) -> Demos
         raise DemosError(f"{mp}: its env is not one of its layouts")
     if not layouts and layout_of:
         raise DemosError(f"{mp}: layout_of without layouts")
-    shapes = [(sp.mdp().n_states, sp.mdp().n_actions, sp.name) for sp in layouts or (rec,)]
+    shapes = [(sp.mdp().n_states, sp.mdp().n_actions, sp.name, sp.mdp()) for sp in layouts or (rec,)]
+    if not len(states) == len(actions) == len(rewards) == len(labels):
+        raise DemosError(f"{mp}: states, actions, rewards and labels list different numbers of trajectories")
     for i, (s, a, lab) in enumerate(zip(states, actions, labels)):
-        S, A, name = shapes[layout_of[i] if layouts else 0]
+        S, A, name, mdp = shapes[layout_of[i] if layouts else 0]
         if s.ndim != 1 or a.ndim != 1 or len(s) != len(a) + 1 or len(lab) != len(s):
             raise DemosError(f"{mp}: trajectory {i} has inconsistent lengths")
         if len(s) and (s.min() < 0 or s.max() >= S):
             raise DemosError(f"{mp}: trajectory {i} has a state outside 0..{S - 1} ({name} has {S} states)")
         if len(a) and (a.min() < 0 or a.max() >= A):
             raise DemosError(f"{mp}: trajectory {i} has an action outside 0..{A - 1}")
+        if list(lab) != (want := mdp.label_names(s)):
+            t = next(t for t, (x, y) in enumerate(zip(lab, want)) if x != y)
+            raise DemosError(
+                f"{mp}: trajectory {i}, step {t}: label {lab[t]!r}, but its state {int(s[t])} is "
+                f"labelled {want[t]!r} in {name}"
+            )
     try:
         demos = Demos(rec, states, actions, rewards, labels, meta, layouts, layout_of)
     except DemosError as e:

@@ -72,6 +72,12 @@ class LazyGroup(TyperGroup):
         except KeyboardInterrupt:
             typer.echo("interrupted", err=True)
             raise typer.Exit(EXIT_INTERRUPTED) from None
+        except MemoryError as e:  # a setting too large for the machine (--horizon, --steps, ...)
+            from lfd.cli._util import fail
+
+            fail(
+                f"out of memory: {e or 'an allocation failed'} (a setting asks for more than this machine has)"
+            )
         except Exception as e:
             if interrupted(e):
                 typer.echo("interrupted", err=True)

@@ -11,6 +11,17 @@ from collections.abc import Iterator
 
 import typer
 
+#: The most Monte Carlo episodes an ``--episodes`` option takes (about an hour of MiniGrid
+#: episodes here; the exact evaluation through the model needs none).
+MAX_EPISODES = 10_000_000
+
+
+def episodes_at_most(value: int | None) -> int | None:
+    """The ``--episodes`` options' callback: one error line above :data:`MAX_EPISODES`."""
+    if value is not None and value > MAX_EPISODES:
+        fail(f"--episodes must be at most {MAX_EPISODES:,}, got {value}")
+    return value
+
 
 def fail(msg: str):
     """Print ``error: msg`` on stderr as one line and exit with code 2 (no traceback)."""

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import typer
 
-from lfd.cli._util import check_address, console, fail, spec_or_fail, warn
+from lfd.cli._util import check_address, console, episodes_at_most, fail, spec_or_fail, warn
 from lfd.cli.progress import progress_bar, stage_line
 
 
@@ -120,7 +120,9 @@ def compare(
     seed: int = typer.Option(0, "--seed", min=0, help="first seed"),
     tiny: bool = typer.Option(False, "--tiny", help="a tiny budget (for tests and a quick look)"),
     gail_timesteps: int | None = typer.Option(None, "--gail-timesteps", help="GAIL's step budget"),
-    episodes: int | None = typer.Option(None, "--episodes", help="evaluation episodes per policy and layout"),
+    episodes: int | None = typer.Option(
+        None, "--episodes", callback=episodes_at_most, help="evaluation episodes per policy and layout"
+    ),
     workers: int = typer.Option(2, "--workers"),
     train_env: list[str] | None = typer.Option(
         None, "--train-env", help="training layout(s); repeat for several"

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from lfd.cli._util import check_counts, choice_or_fail, spec_or_fail
+from lfd.cli._util import check_counts, choice_or_fail, episodes_at_most, spec_or_fail
 from lfd.cli.progress import TrainRun, train_and_report
 
 expert_app = typer.Typer(no_args_is_help=True, help="Train and inspect experts.")
@@ -24,7 +24,9 @@ def train(
     resume: bool = typer.Option(
         True, "--resume/--no-resume", help="continue from the newest checkpoint in OUT"
     ),
-    episodes: int = typer.Option(500, "--episodes", help="evaluation episodes after training"),
+    episodes: int = typer.Option(
+        500, "--episodes", callback=episodes_at_most, help="evaluation episodes after training"
+    ),
     overwrite: bool = typer.Option(False, "--overwrite", help="replace a run of other settings in OUT"),
     json_: bool = typer.Option(False, "--json"),
 ) -> None:

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import typer
 
-from lfd.cli._util import check_counts, fail, spec_or_fail, warn
+from lfd.cli._util import check_counts, episodes_at_most, fail, spec_or_fail, warn
 from lfd.cli.progress import TrainRun, train_and_report
 
 
@@ -164,7 +164,7 @@ def method_command(method: str):
             "episodes",
             P.KEYWORD_ONLY,
             annotation=int,
-            default=typer.Option(500, "--episodes", help="evaluation episodes"),
+            default=typer.Option(500, "--episodes", callback=episodes_at_most, help="evaluation episodes"),
         ),
         P(
             "resume",

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import typer
 
-from lfd.cli._util import choice_or_fail, fail, placed_or_fail, spec_or_fail, warn
+from lfd.cli._util import choice_or_fail, episodes_at_most, fail, placed_or_fail, spec_or_fail, warn
 from lfd.cli.progress import progress_bar
 
 
@@ -86,6 +86,9 @@ def synth(
     check_output_file(out, "product policy", json_format_is(FORMAT_NAME))
     if export_prism:
         check_output_file(export_prism, "PRISM model", text_starts_with("//"))
+        check_output_file(  # its property file: one line, "Pmax=? [ F ... ]"
+            export_prism.with_suffix(".props"), "PRISM property", text_starts_with("Pmax=? [ F")
+        )
     if export_dot:
         check_output_file(export_dot, "DOT file", DOT)
     if pareto:
@@ -237,7 +240,7 @@ def evaluate_cmd(
     env_id: str | None = typer.Option(
         None, "--env", help="env id or layout file (default: the policy's own)"
     ),
-    episodes: int = typer.Option(500, "--episodes"),
+    episodes: int = typer.Option(500, "--episodes", callback=episodes_at_most),
     seed: int = typer.Option(0, "--seed", min=0),
     json_: bool = typer.Option(False, "--json"),
 ) -> None:

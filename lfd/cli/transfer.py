@@ -8,7 +8,7 @@ from pathlib import Path
 
 import typer
 
-from lfd.cli._util import check_counts, choice_or_fail, spec_or_fail
+from lfd.cli._util import check_counts, choice_or_fail, episodes_at_most, spec_or_fail
 from lfd.cli.progress import TrainRun, train_and_report
 
 transfer_app = typer.Typer(
@@ -36,7 +36,9 @@ def multipolar(
     scales: str = typer.Option("learned", "--scales", help="learned (with PPO) or fixed at --scale-init"),
     scale_init: float = typer.Option(1.0, "--scale-init", help="initial (or fixed) value of every scale"),
     seed: int = typer.Option(0, "--seed", min=0),
-    episodes: int = typer.Option(0, "--episodes", help="MiniGrid evaluation episodes after training"),
+    episodes: int = typer.Option(
+        0, "--episodes", callback=episodes_at_most, help="MiniGrid evaluation episodes after training"
+    ),
     resume: bool = typer.Option(True, "--resume/--no-resume", help="continue a finished run in OUT"),
     overwrite: bool = typer.Option(False, "--overwrite", help="replace a run of other settings in OUT"),
     json_: bool = typer.Option(False, "--json", help="print JSON"),

@@ -106,9 +106,7 @@ def load_spec(path: str | Path) -> SweepSpec:
         if p.suffix.lower() == ".toml":
             raw = tomllib.loads(text)
         else:
-            import yaml
-
-            raw = yaml.safe_load(text)
+            raw = _yaml_load(text)
     except Exception as e:
         line = getattr(getattr(e, "problem_mark", None), "line", None)
         where = f" (line {line + 1})" if line is not None else ""
@@ -116,6 +114,29 @@ def load_spec(path: str | Path) -> SweepSpec:
             f"{p}: not valid {'TOML' if p.suffix == '.toml' else 'YAML'}{where}: {str(e).splitlines()[0]}"
         ) from None
     return parse_spec(raw, str(p))
+
+
+def _yaml_load(text: str) -> Any:
+    """``yaml.safe_load``, but a key given twice in one mapping is an error (PyYAML keeps the
+    last one, silently), as it is in TOML."""
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        pass
+
+    def mapping(loader, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = loader.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"the key {key!r} is given twice", key_node.start_mark
+                )
+            seen.add(key)
+        return loader.construct_mapping(node, deep)
+
+    Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, mapping)
+    return yaml.load(text, Loader=Loader)
 
 
 def parse_spec(raw: Any, source: str = "<spec>") -> SweepSpec:
@@ -138,9 +159,18 @@ def parse_spec(raw: Any, source: str = "<spec>") -> SweepSpec:
         and all(isinstance(s, int) and not isinstance(s, bool) for s in seeds)
     ):
         _fail(source, "seeds", f"a number of seeds or a list of integers, got {raw.get('seeds')!r}")
+    if any(s < 0 for s in seeds):
+        _fail(source, "seeds", f"seeds are at least 0, got {raw.get('seeds')!r}")
     env_list = raw.get("envs")
     if not (isinstance(env_list, list) and env_list and all(isinstance(e, str) for e in env_list)):
         _fail(source, "envs", "a non-empty list of env names or layout files")
+    eval_list = raw.get("eval_envs") or []
+    if not (isinstance(eval_list, list) and all(isinstance(e, str) for e in eval_list)):
+        _fail(source, "eval_envs", f"a list of env names or layout files, got {raw.get('eval_envs')!r}")
+    for key, values in (("seeds", seeds), ("envs", env_list), ("eval_envs", eval_list)):
+        if len(set(values)) < len(values):
+            twice = next(v for i, v in enumerate(values) if v in values[:i])
+            _fail(source, key, f"{twice!r} is listed twice (each would give the same cells again)")
     for key in ("envs", "eval_envs"):
         for i, e in enumerate(raw.get(key) or []):
             try:
@@ -202,7 +232,13 @@ def parse_spec(raw: Any, source: str = "<spec>") -> SweepSpec:
             for env in env_list:
                 for s in seeds:
                     cells.append(Cell(entry.name, tuple(sorted(settings.items())), env, int(s)))
+    taken = {f.name for c in cells for f in dataclasses.fields(learners.get(c.method).learner().Config)}
+    for k in common:
+        if k not in taken:
+            _fail(source, f"settings.{k}", "no method of this sweep has this setting")
     demos = raw.get("demos") or {}
+    if isinstance(demos, dict) and set(demos) - {"n"}:
+        _fail(source, f"demos.{sorted(map(str, set(demos) - {'n'}))[0]}", "unknown key (known: n)")
     n_demos = demos.get("n", 100) if isinstance(demos, dict) else None
     if not isinstance(n_demos, int) or n_demos < 1:
         _fail(source, "demos.n", f"a number of demonstrations >= 1, got {n_demos!r}")
@@ -212,7 +248,7 @@ def parse_spec(raw: Any, source: str = "<spec>") -> SweepSpec:
     return SweepSpec(
         str(name),
         tuple(cells),
-        tuple(raw.get("eval_envs") or ()),
+        tuple(eval_list),
         n_demos,
         float(threshold),
         source,
@@ -354,16 +390,30 @@ def report(out: str | Path, metrics: tuple[str, ...] | None = None) -> str:
     mean over seeds of each metric with the half-width of its 95% confidence interval."""
     import pandas as pd
 
+    from automata.atomic import check_output_file
     from lfd.experiments.report import ci95
 
     out = Path(out)
     p = out / "results.parquet"
     if not p.exists():
         raise SweepSpecError(f"{out}: no results.parquet; run `lfd sweep SPEC --out {out}` first")
-    df = pd.read_parquet(p)
+    check_output_file(out / "report.md", "sweep report", lambda q: q.read_text().startswith("| "))
+    try:
+        df = pd.read_parquet(p)
+    except Exception as e:  # pyarrow's ArrowInvalid, OSError, ...
+        raise SweepSpecError(f"{p}: not a readable results table ({' '.join(str(e).split())})") from None
+    missing = [c for c in ("cell", "seed", "metric", "value") if c not in df.columns]
+    if missing:
+        raise SweepSpecError(f"{p}: not a sweep's results table (no column {', '.join(missing)})")
     df = df[df["metric"] != "cannot_run"]
     config = [c for c in df.columns if c not in ("sweep", "cell", "seed", "metric", "value", "note")]
-    metrics = metrics or tuple(dict.fromkeys(df["metric"]))
+    known = tuple(dict.fromkeys(df["metric"]))
+    unknown = [m for m in metrics or () if m not in known]
+    if unknown:
+        raise SweepSpecError(
+            f"{p}: no metric {', '.join(map(repr, unknown))} in this sweep (it has {', '.join(known)})"
+        )
+    metrics = metrics or known
     lines = [
         "| " + " | ".join([*config, *metrics, "seeds"]) + " |",
         "|" + "---|" * (len(config) + len(metrics) + 1),

@@ -86,6 +86,14 @@ def test_synth_validates_every_output_before_writing(work, tmp_path):
         run("synth", ENV, work / "spec.json", "--out", out, "--export-dot", tmp_path / "big.dot"), "DOT"
     )
     assert out.read_bytes() == before and not (tmp_path / "big.dot").exists()
+    # --export-prism writes M.prism and M.props; a .props file of the user's is not replaced
+    (tmp_path / "m.props").write_text("my props\n")
+    one_error_line(
+        run("synth", ENV, work / "spec.json", "--out", out, "--export-prism", tmp_path / "m.prism"),
+        "m.props: exists and is not a PRISM property",
+    )
+    assert (tmp_path / "m.props").read_text() == "my props\n" and not (tmp_path / "m.prism").exists()
+    assert out.read_bytes() == before
 
 
 def test_expert_train_refuses_a_folder_of_another_run(tmp_path):
@@ -173,6 +181,14 @@ def test_bad_output_paths_give_one_line(work, tmp_path, args):
         (("synth", ENV, "{spec}", "--out", "{dir}/p.json", "--horizon", "-1"), "horizon"),
         (("evaluate", "oracle:" + ENV, "--episodes", "0"), "--episodes"),
         (("evaluate", "oracle:" + ENV, "--episodes", "-3"), "--episodes"),
+        # numpy refused an array of this many episodes with a traceback
+        (
+            ("evaluate", "oracle:" + ENV, "--episodes", "100000000000000000000"),
+            "--episodes must be at most 10,000,000",
+        ),
+        # settings that ask for more memory than the machine has (864 GiB, 73 TiB): tracebacks
+        (("synth", ENV, "{spec}", "--out", "{dir}/p.json", "--horizon", "1000000000"), "out of memory"),
+        (("model", "learn", ENV, "--steps", "10000000000000", "--out", "{dir}/m.json"), "out of memory"),
         (("imitate", "gail", "{demos}", "--out", "{dir}/g", "--timesteps", "1000"), "less than one round"),
         (("spec", "learn", "{traces}", "--out", "{dir}/s.json", "--eps", "5"), "eps"),
         (("compare", "--tiny", "--seeds", "0", "--out", "{dir}/c"), "--seeds"),
@@ -398,3 +414,75 @@ def test_spec_sample_refuses_an_empty_trace_in_plain_text(tmp_path):
     assert r.exit_code == 0 and "[]" in r.stdout.splitlines()
     assert run("spec", "sample", spec, "-n", "20", "--out", tmp_path / "t.jsonl").exit_code == 0
     assert [] in read_traces(tmp_path / "t.jsonl")
+
+
+# --- reported by a probe of the CLI with bad input (stop 31) -----------------------------------
+def test_jsonl_keys_given_twice_are_refused_and_a_bom_is_skipped(tmp_path):
+    """json keeps the last of a key given twice: the trace ["b"], or a trace counted rejected."""
+    from automata import read_labelled_traces
+
+    for line in ('{"trace": ["a"], "trace": ["b"]}', '{"trace": ["a"], "accepted": true, "accepted": false}'):
+        p = tmp_path / "dup.jsonl"
+        p.write_text(line + "\n")
+        one_error_line(run("spec", "learn", p, "--out", tmp_path / "s.json"), "dup.jsonl:1: the key")
+        assert not (tmp_path / "s.json").exists()
+    p = tmp_path / "bom.jsonl"  # a byte-order mark, as Windows editors write it: read as UTF-8
+    p.write_bytes('["empty", "atGoal"]\n{"trace": ["lava"], "accepted": false}\n'.encode("utf-8-sig"))
+    assert read_labelled_traces(p) == ([["empty", "atGoal"], ["lava"]], [True, False])
+    assert run("spec", "learn", p, "--out", tmp_path / "s.json").exit_code == 0
+
+
+@pytest.mark.parametrize(
+    "field, value, needle",
+    [
+        ("initial", True, "'initial' must be an integer, got True"),
+        ("n_states", 3.5, "'n_states' must be an integer, got 3.5"),
+        ("alphabet", "ab", "'alphabet' must be a list"),
+    ],
+)
+def test_a_pdfa_file_with_a_boolean_or_float_for_an_index_is_refused(tmp_path, field, value, needle):
+    """int(True) is 1 and int(3.5) is 3: such files were read as other PDFAs."""
+    from automata import pdfa_from_table
+
+    d = pdfa_from_table(["a", "b"], {0: {"a": (0.5, 0)}}, {0: 0.5}).to_dict()
+    d[field] = value
+    p = tmp_path / "s.json"
+    p.write_text(json.dumps(d))
+    one_error_line(run("spec", "show", p), needle)
+
+
+def test_pdfa_transitions_with_a_boolean_or_float_state_are_refused(tmp_path):
+    from automata import PDFA, PDFAError, pdfa_from_table
+
+    d = pdfa_from_table(["a"], {0: {"a": (0.5, 0)}}, {0: 0.5}).to_dict()
+    for bad, needle in (
+        ([0, "a", 0.5, True], "target"),
+        ([0.0, "a", 0.5, 0], "source"),
+        ([0, "a", True, 0], "probability"),
+    ):
+        with pytest.raises(PDFAError, match=needle):
+            PDFA.from_dict({**d, "transitions": [bad]})
+
+
+@pytest.mark.parametrize(
+    "change, needle",
+    [
+        (lambda m: m["labels"][0].__setitem__(0, "zzz"), "trajectory 0, step 0: label 'zzz', but its state"),
+        (lambda m: m["labels"][0].__setitem__(1, "lava"), "step 1: label 'lava', but its state"),
+        (lambda m: m["states"][0].__setitem__(1, m["states"][0][1] + 0.5), "every state must be an integer"),
+        (lambda m: m["actions"][0].__setitem__(0, True), "every action must be an integer"),
+        (lambda m: m["labels"].pop(), "different numbers of trajectories"),
+    ],
+)
+def test_demos_whose_labels_or_states_do_not_fit_the_layout_are_refused(work, tmp_path, change, needle):
+    """A label that is not its state's (it went into the learned spec's alphabet), or a float
+    state (truncated), in a demonstrations folder's meta.json."""
+    import shutil
+
+    d = tmp_path / "demos"
+    shutil.copytree(work / "demos", d)
+    meta = json.loads((d / "meta.json").read_text())
+    change(meta)
+    (d / "meta.json").write_text(json.dumps(meta))
+    one_error_line(run("imitate", "synthesis-reach", d, "--out", tmp_path / "out"), needle)
+    assert not (tmp_path / "out").exists()

@@ -63,6 +63,14 @@ def test_a_malformed_spec_names_the_file_and_the_key(tmp_path):
             "methods[0].grid: eps must be"
         ),
         "envs: [SlipperyDistShift1-v0\n": "not valid YAML",
+        "seeds: [-1]\nenvs: [SlipperyDistShift1-v0]\nmethods: [bc]\n": "seeds: seeds are at least 0",
+        "seeds: 1\nseeds: 3\nenvs: [SlipperyDistShift1-v0]\nmethods: [bc]\n": "(line 2): the key 'seeds' is given twice",
+        "seeds: [0, 0]\nenvs: [SlipperyDistShift1-v0]\nmethods: [bc]\n": "seeds: 0 is listed twice",
+        "envs: [SlipperyDistShift1-v0, SlipperyDistShift1-v0]\nmethods: [bc]\n": "envs: 'SlipperyDistShift1-v0' is listed twice",
+        # a string where a list belongs is not read letter by letter
+        "envs: [SlipperyDistShift1-v0]\neval_envs: SlipperyDistShift2-v0\nmethods: [bc]\n": "eval_envs: a list",
+        "envs: [SlipperyDistShift1-v0]\nmethods: [bc]\ndemos: {n: 3, foo: 1}\n": "demos.foo: unknown key",
+        "envs: [SlipperyDistShift1-v0]\nsettings: {nosuch: 1}\nmethods: [bc]\n": "settings.nosuch: no method",
     }
     for i, (text, key) in enumerate(cases.items()):
         p = spec_file(tmp_path, text, f"s{i}.yaml")
@@ -131,6 +139,18 @@ def test_a_second_run_redoes_nothing(tmp_path):
     # the curves: one PNG for the one training env, from the cells that log a learning curve
     assert [Path(p).name for p in info["plots"]] == ["curves_SlipperyDistShift1-v0.png"]
     assert Path(info["plots"][0]).read_bytes()[:4] == b"\x89PNG"
+    # bad input to the report: one error line each, and nothing of the user's replaced
+    r = runner.invoke(app, ["sweep", "report", str(tmp_path / "out"), "--metric", "nosuch"])
+    assert r.exit_code == 2 and "no metric 'nosuch' in this sweep (it has exact_value" in r.stderr, r.output
+    (tmp_path / "out" / "report.md").write_text("my notes\n")
+    r = runner.invoke(app, ["sweep", "report", str(tmp_path / "out")])
+    assert r.exit_code == 2 and "report.md: exists and is not a sweep report" in r.stderr, r.output
+    assert (tmp_path / "out" / "report.md").read_text() == "my notes\n"
+    (tmp_path / "out" / "report.md").unlink()
+    (tmp_path / "out" / "results.parquet").write_text("junk\n")
+    r = runner.invoke(app, ["sweep", "report", str(tmp_path / "out")])
+    assert r.exit_code == 2 and len(r.stderr.strip().splitlines()) == 1, r.output
+    assert "results.parquet: not a readable results table" in r.stderr, r.stderr
 
 
 @dataclass(frozen=True)

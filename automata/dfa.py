@@ -239,6 +239,11 @@ class DFA:
                 raise PDFAError(
                     f"unsupported DFA format version {d.get('version')!r} (this reads {FORMAT_VERSION})"
                 )
+            for key in ("alphabet", "states", "accepting", "transitions"):
+                if not isinstance(d[key], list):  # a string would be read letter by letter
+                    raise PDFAError(f"{key!r} must be a list, got {d[key]!r}")
+            if not isinstance(d["initial"], str | int) or isinstance(d["initial"], bool):
+                raise PDFAError(f"'initial' must be a state's name, got {d['initial']!r}")
             alphabet = tuple(str(a) for a in d["alphabet"])
             if OTHER in alphabet:
                 raise PDFAError(f"{OTHER!r} stands for the symbols outside the alphabet; it cannot be one")

@@ -323,7 +323,7 @@ def _iter_abbadingo(p: Path, fh, pos: list[int] | None = None) -> Iterator[tuple
     if n != n_expected:
         raise TraceFileError(p, 1, f"header says {n_expected} traces but the file has {n}")
     if n == 0:
-        raise TraceFileError(p, None, "no traces (the file is empty)")
+        raise TraceFileError(p, 1, "no traces (the header says 0 and no trace follows it)")
 
 
 def read_traces(path: str | Path, fmt: TraceFormat | str | None = None) -> list[Trace]:

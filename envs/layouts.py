@@ -250,7 +250,8 @@ def parse_layout(text: str, name: str = "<layout>") -> Layout:
     end = first
     while end < len(all_lines) and all_lines[end].strip() and not _LEGEND_LINE.match(all_lines[end]):
         end += 1
-    lines = all_lines[first:end]
+    # A trailing space or tab is no cell (the border is wall), but editors leave them
+    lines = [ln.rstrip(" \t") for ln in all_lines[first:end]]
     legend_lines = [(i + 1, all_lines[i]) for i in range(end, len(all_lines)) if all_lines[i].strip()]
     if not lines or not lines[0]:
         raise LayoutError(f"{name}: the layout is empty")
@@ -263,14 +264,15 @@ def parse_layout(text: str, name: str = "<layout>") -> Layout:
     rows: list[str] = []
     n_goal = 0
     for y, ln in enumerate(lines):
+        at = f"{name}:{first + y + 1}: row {y}"  # the file's line (from 1), the map's row (from 0)
         if len(ln) != width:
-            raise LayoutError(f"{name}: row {y} has {len(ln)} columns but row 0 has {width} (ragged rows)")
+            raise LayoutError(f"{at} has {len(ln)} columns but row 0 has {width} (ragged rows)")
         out = []
         for x, c in enumerate(ln):
             if c in AGENT_DIRS:
                 if start is not None:
                     raise LayoutError(
-                        f"{name}: row {y}, column {x}: a second agent '{c}' "
+                        f"{at}, column {x}: a second agent '{c}' "
                         f"(the first is at row {start[1]}, column {start[0]})"
                     )
                 start, start_dir = (x, y), AGENT_DIRS[c]
@@ -278,12 +280,10 @@ def parse_layout(text: str, name: str = "<layout>") -> Layout:
             elif c == " ":
                 c = FLOOR
             elif not (c in (WALL, FLOOR, GOAL, LAVA) or ("a" <= c <= "z")):
-                raise LayoutError(
-                    f"{name}: row {y}, column {x}: unknown character {c!r} (use # . G L > v < ^ or a-z)"
-                )
+                raise LayoutError(f"{at}, column {x}: unknown character {c!r} (use # . G L > v < ^ or a-z)")
             border = x in (0, width - 1) or y in (0, height - 1)
             if border and c != WALL:
-                raise LayoutError(f"{name}: row {y}, column {x}: the border must be wall '#', got {c!r}")
+                raise LayoutError(f"{at}, column {x}: the border must be wall '#', got {c!r}")
             n_goal += c == GOAL
             out.append(c)
         rows.append("".join(out))
@@ -562,6 +562,10 @@ def get_layout(name_or_path: str | Layout) -> Layout:
         return parse_layout(name_or_path)
     if name_or_path in LAYOUTS:
         return LAYOUTS[name_or_path]
+    if not name_or_path.strip():  # Path("") is the current folder
+        raise LayoutError(
+            f"no env given ({name_or_path!r}): name an env id, a built-in layout ({', '.join(LAYOUTS)}) or a layout file"
+        )
     p = Path(name_or_path)
     if p.exists():
         return load_layout(p)

@@ -327,6 +327,11 @@ class ProductPolicy:
                 or act.shape[1:] != (nq.shape[1], nq.shape[0])
             ):
                 raise ValueError("tables do not fit the PDFA")
+            h = d["horizon"]
+            if h is not None and (not isinstance(h, int) or isinstance(h, bool) or h < 1):
+                raise ValueError(f"'horizon' must be a number of steps >= 1 or null, got {h!r}")
+            if not isinstance(d.get("env", ""), str):
+                raise ValueError(f"'env' must be an env's name, got {d['env']!r}")
             return cls(
                 pdfa,
                 nq,

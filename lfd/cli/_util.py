@@ -16,6 +16,12 @@ import typer
 MAX_EPISODES = 10_000_000
 
 
+def unused_seed(why: str = "nothing here is random"):
+    """The ``--seed`` option of a command without randomness: every command takes ``--seed``, so
+    that a script can pass one to all of them."""
+    return typer.Option(0, "--seed", min=0, help=f"unused: {why} (kept for a uniform CLI)")
+
+
 def episodes_at_most(value: int | None) -> int | None:
     """The ``--episodes`` options' callback: one error line above :data:`MAX_EPISODES`."""
     if value is not None and value > MAX_EPISODES:

@@ -22,8 +22,8 @@ def record(
     env: list[str] | None = typer.Option(
         None,
         "--env",
-        help="env id or layout file (default: the policy's own); repeat it, or give a range such as "
-        "generated:train:0-99, for demonstrations on several layouts (the oracle of each layout, or "
+        help="env id or layout file (default: the policy's own); repeat it, or give a range, "
+        "generated:NAME:FIRST-LAST (such as the family train and 0-99), for demonstrations on several layouts (the oracle of each layout, or "
         "the policy placed on each), the layout recorded per trajectory",
     ),
     seed: int = typer.Option(0, "--seed", min=0),

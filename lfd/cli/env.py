@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from lfd.cli._util import emit_json, fail, spec_or_fail, warn
+from lfd.cli._util import emit_json, fail, spec_or_fail, unused_seed, warn
 
 env_app = typer.Typer(no_args_is_help=True, help="Inspect the gridworlds.")
 
@@ -37,6 +37,7 @@ def env_summary(env: str) -> dict:
 @env_app.command("info")
 def env_info(
     env: str = typer.Argument(..., help="an env id (SlipperyDistShift1-v0) or a layout file"),
+    seed: int = unused_seed(),
     json_: bool = typer.Option(False, "--json", help="print JSON"),
     strict: bool = typer.Option(False, "--strict", help="fail when the goal cannot be reached"),
 ) -> None:
@@ -58,6 +59,7 @@ def env_info(
 def env_show(
     env: list[str] = typer.Argument(..., help="env ids or layout files (several: drawn side by side)"),
     png: Path | None = typer.Option(None, "--png", help="also write a picture (MiniGrid's rendering)"),
+    seed: int = unused_seed(),
 ) -> None:
     """Draw the layout (ASCII; ``--png`` for a picture)."""
     from automata.atomic import PNG, check_output_file

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from lfd.cli._util import choice_or_fail, emit_json, fail, spec_or_fail
+from lfd.cli._util import choice_or_fail, emit_json, fail, spec_or_fail, unused_seed
 from lfd.cli.progress import progress_bar
 
 model_app = typer.Typer(no_args_is_help=True, help="Learn a model of an env from interaction.")
@@ -14,6 +14,7 @@ model_app = typer.Typer(no_args_is_help=True, help="Learn a model of an env from
 
 @model_app.command("learn")
 def learn(
+    ctx: typer.Context,
     env: str = typer.Argument(..., help="the env to explore (an env id or a layout file)"),
     steps: int = typer.Option(..., "--steps", min=1, help="environment steps of exploration (all counted)"),
     method: str = typer.Option("counts", "--method", help="counts (the system's states) or ioalergia"),
@@ -38,6 +39,17 @@ def learn(
     from lfd.models import Method, Observe, demo_restart_states, learn_model
 
     m = choice_or_fail(Method, method, "--method")
+    # an option of the other method, given on the command line, would be ignored: refuse it
+    given = {
+        p for p in ("explore", "demos", "alpha", "eps", "observe")
+        if getattr(ctx.get_parameter_source(p), "name", "DEFAULT") != "DEFAULT"
+    }  # fmt: skip
+    theirs = {Method.counts: ("eps", "observe")}.get(m, ("explore", "demos", "alpha"))
+    for p in theirs:
+        if p in given:
+            fail(f"--{p} is not an option of --method {m.value} (it has no effect there)")
+    if "demos" in given and explore != "demos":
+        fail("--demos is read only with --explore demos")
     unk = choice_or_fail(Unknown, unknown, "--unknown")
     check_output_file(out, "learned model", json_format_is("lfd-learned-model"))
     spec = spec_or_fail(env)
@@ -79,7 +91,9 @@ def learn(
 
 @model_app.command("show")
 def show(
-    model: Path = typer.Argument(..., help="a model file"), json_: bool = typer.Option(False, "--json")
+    model: Path = typer.Argument(..., help="a model file"),
+    json_: bool = typer.Option(False, "--json"),
+    seed: int = unused_seed(),
 ) -> None:
     """What a learned model is: its env, method, steps, size and optimal value."""
     from envs import LearnedModel

@@ -14,7 +14,7 @@ from automata.atomic import PNG, write_text_atomic
 from automata.draw import collapse_runs
 from automata.learn import NEGATIVE, PARAMETERLESS, check_eps, resolve_eps
 from automata.traces import guess_format
-from lfd.cli._util import emit_json, ends_at_once, fail, warn
+from lfd.cli._util import emit_json, ends_at_once, fail, unused_seed, warn
 
 spec_app = typer.Typer(no_args_is_help=True, help="Learn specifications (PDFAs) from label traces.")
 
@@ -221,7 +221,10 @@ def learn(
 
 @spec_app.command("show")
 def show(
-    spec: Path, top: int = typer.Option(5, "--top"), json_: bool = typer.Option(False, "--json")
+    spec: Path,
+    top: int = typer.Option(5, "--top"),
+    json_: bool = typer.Option(False, "--json"),
+    seed: int = unused_seed(),
 ) -> None:
     """States, alphabet and the most likely traces of a PDFA (runs such as ``empty^19`` collapsed;
     the search for likely traces is bounded)."""
@@ -254,6 +257,7 @@ def draw(
     out: Path = typer.Option(..., "--out", help="the picture (.png, .svg or .pdf)"),
     engine: str = typer.Option("auto", "--engine", help="auto (graphviz when installed), dot, or layered"),
     title: str = typer.Option("", "--title"),
+    seed: int = unused_seed(),
 ) -> None:
     """A readable picture of a PDFA: runs collapsed, graphviz's dot when installed, a layered
     layout otherwise."""
@@ -290,12 +294,19 @@ def sample(
 
     if n < 0:
         fail(f"-n must be >= 0, got {n}")
+    if max_len < 0:
+        fail(f"--max-len must be >= 0, got {max_len}")
     A = _load(spec)
     if not A.can_stop():
         fail(f"{spec}: no state that can stop is reachable, so the PDFA has no trace to sample")
     if out is not None:
         if out.suffix.lower() not in TRACE_SUFFIXES:  # so that the file it writes can be replaced later
             fail(f"--out {out}: name the trace file {', '.join(TRACE_SUFFIXES[:-1])} or {TRACE_SUFFIXES[-1]}")
+        if fmt is not None and fmt is not guess_format(out):
+            fail(
+                f"--format {fmt.value} does not fit --out {out}, which reads as {guess_format(out).value}; "
+                "give the file the suffix of its format, or leave --format out"
+            )
         check_output_file(out, "trace file", _looks_like_traces)
     try:
         traces = A.sample(n, np.random.default_rng(seed), max_len=max_len)
@@ -343,6 +354,7 @@ def score(
         help="score with the PDFA interpolated with a background of weight SMOOTH (e.g. 1e-3), so no "
         "trace has probability 0 (automata.SmoothedPDFA; the spec file is unchanged)",
     ),
+    seed: int = unused_seed(),
     json_: bool = typer.Option(False, "--json", help="print JSON: the values and the counts"),
 ) -> None:
     """The probability of each trace, one per line, in input order.
@@ -456,6 +468,7 @@ def write(
     traces: Path | None = typer.Option(
         None, "--traces", help="use the labels of these traces' accepted ones"
     ),
+    seed: int = unused_seed(),
 ) -> None:
     """Write a hand-written specification: `no-lava-until-goal` (reach atGoal, never lava, any
     other label freely) or `universal` (any trace over the labels). `lfd synth` reads it like a
@@ -477,9 +490,14 @@ def write(
                 f"{len(every) - sum(accepted)} rejected); there is no alphabet to write the spec over"
             )
     else:
-        alphabet = [x for x in ("empty,atGoal,lava" if labels is None else labels).split(",") if x]
-        if not alphabet:
+        alphabet = ("empty,atGoal,lava" if labels is None else labels).split(",")
+        if not any(alphabet):
             fail(f"--labels: no label in {labels!r}")
+        if "" in alphabet:
+            fail(f"--labels {labels!r}: an empty label (two commas, or one at an end)")
+        if len(set(alphabet)) < len(alphabet):
+            twice = next(x for i, x in enumerate(alphabet) if x in alphabet[:i])
+            fail(f"--labels {labels!r}: {twice!r} is listed twice")
     from automata.traces import check_symbol
 
     for x in alphabet:

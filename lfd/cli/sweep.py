@@ -9,7 +9,7 @@ from pathlib import Path
 import typer
 from typer.core import TyperGroup
 
-from lfd.cli._util import check_address, emit_json, fail
+from lfd.cli._util import check_address, emit_json, fail, unused_seed
 
 
 class SweepGroup(TyperGroup):
@@ -92,6 +92,7 @@ def run(
 def report_cmd(
     out: Path = typer.Argument(..., help="a sweep's results folder"),
     metric: list[str] | None = typer.Option(None, "--metric", help="metric(s) to show (default: all)"),
+    seed: int = unused_seed(),
     json_: bool = typer.Option(False, "--json"),
 ) -> None:
     """The sweep's results aggregated over seeds: means with 95% confidence intervals (Markdown,

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from lfd.cli._util import emit_json, fail, note
+from lfd.cli._util import emit_json, fail, note, unused_seed
 
 task_app = typer.Typer(
     no_args_is_help=True, help="Tasks that need memory: a layout plus a ground-truth task DFA."
@@ -27,6 +27,7 @@ def _task(task: str):
 @task_app.command("show")
 def show(
     task: str = typer.Argument(..., help=TASK_HELP),
+    seed: int = unused_seed(),
     json_: bool = typer.Option(False, "--json", help="print JSON"),
 ) -> None:
     """The task's DFA, its layouts, where demonstrations start, and its oracle's exact P(task)
@@ -60,6 +61,7 @@ def show(
 def oracle(
     task: str = typer.Argument(..., help=TASK_HELP),
     out: Path = typer.Option(..., "--out", help="the policy folder"),
+    seed: int = unused_seed(),
     json_: bool = typer.Option(False, "--json", help="print JSON"),
 ) -> None:
     """Save the task's oracle: the exact optimum of the model times the task's DFA (the highest
@@ -111,6 +113,7 @@ def check(
     env: str | None = typer.Option(
         None, "--env", help="evaluate on this env (an env id, a layout name or file; default: the task's)"
     ),
+    seed: int = unused_seed(),
     json_: bool = typer.Option(False, "--json", help="print JSON"),
 ) -> None:
     """The exact probability that POLICY satisfies TASK and its expected return, on the product of

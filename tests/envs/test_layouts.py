@@ -23,23 +23,30 @@ def test_waypoint_letters_become_labels():
     [
         ("#####\n#>..#\n#####", "no goal"),
         ("#####\n#..G#\n#####", "no agent"),
-        ("#####\n#>?G#\n#####", "row 1, column 2: unknown character '?'"),
-        ("#####\n#>.G#\n####", "row 2 has 4 columns but row 0 has 5"),
-        ("#####\n.>.G#\n#####", "row 1, column 0: the border must be wall"),
-        ("#####\n#>>G#\n#####", "row 1, column 2: a second agent"),
+        ("#####\n#>?G#\n#####", "bad.txt:2: row 1, column 2: unknown character '?'"),
+        ("#####\n#>.G#\n####", "bad.txt:3: row 2 has 4 columns but row 0 has 5"),
+        ("#####\n.>.G#\n#####", "bad.txt:2: row 1, column 0: the border must be wall"),
+        ("#####\n#>>G#\n#####", "bad.txt:2: row 1, column 2: a second agent"),
+        # the line in the file (from 1) after blank lines, beside the map's row (from 0)
+        ("\n\n#####\n#>?G#\n#####", "bad.txt:4: row 1, column 2: unknown character '?'"),
     ],
 )
 def test_malformed_layouts_name_row_and_column(text, needle):
     with pytest.raises(LayoutError) as e:
         parse_layout(text, name="bad.txt")
     assert needle in str(e.value)
-    assert str(e.value).startswith("bad.txt: ")
+    assert str(e.value).startswith("bad.txt:")
+
+
+def test_trailing_spaces_and_tabs_after_a_row_are_not_cells():
+    """Editors leave them; the border is wall, so they cannot be floor (they were "ragged rows")."""
+    assert parse_layout("#####  \n#>.G#\t\n#####\n").rows == parse_layout("#####\n#>.G#\n#####\n").rows
 
 
 def test_layout_file_errors_name_the_file(tmp_path):
     p = tmp_path / "mine.txt"
     p.write_text("#####\n#>.X#\n#####\n")
-    with pytest.raises(LayoutError, match=r"mine\.txt: row 1, column 3"):
+    with pytest.raises(LayoutError, match=r"mine\.txt:2: row 1, column 3"):
         load_layout(p)
     with pytest.raises(LayoutError, match="cannot read"):
         load_layout(tmp_path / "missing.txt")

@@ -486,3 +486,63 @@ def test_demos_whose_labels_or_states_do_not_fit_the_layout_are_refused(work, tm
     (d / "meta.json").write_text(json.dumps(meta))
     one_error_line(run("imitate", "synthesis-reach", d, "--out", tmp_path / "out"), needle)
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (("--eps", "0.1"), "--eps is not an option of --method counts"),
+        (("--observe", "label+state"), "--observe is not an option of --method counts"),
+        (("--demos", "{demos}"), "--demos is read only with --explore demos"),
+        (("--method", "ioalergia", "--alpha", "0.2"), "--alpha is not an option of --method ioalergia"),
+        (
+            ("--method", "ioalergia", "--explore", "uniform"),
+            "--explore is not an option of --method ioalergia",
+        ),
+    ],
+)
+def test_model_learn_refuses_an_option_the_method_ignores(work, tmp_path, args, needle):
+    fill = {"demos": work / "demos"}
+    out = tmp_path / "m.json"
+    r = run("model", "learn", ENV, "--steps", "100", "--out", out, *(a.format(**fill) for a in args))
+    one_error_line(r, needle)
+    assert not out.exists()
+
+
+def test_misleading_messages_now_say_what_is_wrong(tmp_path):
+    """An empty env name was "'.': is a folder"; --max-len -1 blamed the spec; an Abbadingo file
+    whose header says 0 traces was "empty"; a DFA's "accepting": "done" was read letter by
+    letter; --format against --out's suffix wrote a file that reads as another format."""
+    from automata import pdfa_from_table
+
+    one_error_line(run("env", "info", ""), "no env given ('')")
+    one_error_line(run("evaluate", "oracle:"), "no env given ('')")
+    spec = tmp_path / "s.json"
+    pdfa_from_table(["a"], {0: {"a": (0.5, 0)}}, {0: 0.5}).save(spec)
+    one_error_line(run("spec", "sample", spec, "--max-len", "-1"), "--max-len must be >= 0, got -1")
+    one_error_line(
+        run("spec", "sample", spec, "--out", tmp_path / "t.jsonl", "--format", "abbadingo"),
+        "--format abbadingo does not fit --out",
+    )
+    assert not (tmp_path / "t.jsonl").exists()
+    for labels, needle in (
+        ("a,,b", "an empty label"),
+        ("a,a", "'a' is listed twice"),
+    ):  # were dropped, merged
+        one_error_line(
+            run("spec", "write", "universal", "--labels", labels, "--out", tmp_path / "u.json"), needle
+        )
+    assert not (tmp_path / "u.json").exists()
+    (tmp_path / "z.abbadingo").write_text("0 2\n")
+    one_error_line(
+        run("spec", "learn", tmp_path / "z.abbadingo", "--out", tmp_path / "z.json"),
+        "z.abbadingo:1: no traces (the header says 0",
+    )
+    task = {
+        "format": "lfd-task", "version": 1, "name": "mine", "description": "x", "env": "DistShift1",
+        "dfa": {"format": "lfd-dfa", "version": 1, "alphabet": ["empty", "atGoal", "lava"],
+                "states": ["running", "done"], "initial": "running", "accepting": "done",
+                "transitions": [["running", "atGoal", "done"]]},
+    }  # fmt: skip
+    (tmp_path / "task.json").write_text(json.dumps(task))
+    one_error_line(run("task", "show", tmp_path / "task.json"), "'accepting' must be a list, got 'done'")

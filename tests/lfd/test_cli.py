@@ -31,6 +31,32 @@ def test_every_lazy_command_resolves_under_its_name():
     assert group.get_command(ctx, "no-such-command") is None
 
 
+def leaf_commands():
+    """``(path, command)`` of every command that runs (the groups' leaves)."""
+    group = typer.main.get_command(app)
+    ctx = group.make_context("lfd", ["spec"])
+
+    def walk(cmd, path):
+        if hasattr(cmd, "list_commands"):  # a group (typer's own click classes)
+            for name in cmd.list_commands(ctx):
+                yield from walk(cmd.get_command(ctx, name), [*path, name])
+        else:
+            yield " ".join(path), cmd
+
+    return list(walk(group, []))
+
+
+def test_every_command_takes_seed_and_the_pictures_and_writers_alone_lack_json():
+    """Same seed, same result: a script can pass --seed to every command. --json is on every
+    command that reports numbers; those without it draw or write a file and report no number."""
+    cmds = leaf_commands()
+    assert len(cmds) > 30
+    opts = {path: {o for p in cmd.params for o in getattr(p, "opts", [])} for path, cmd in cmds}
+    assert [p for p, o in opts.items() if "--seed" not in o] == []
+    no_json = {p for p, o in opts.items() if "--json" not in o}
+    assert no_json == {"env show", "spec draw", "spec sample", "spec write", "render"}
+
+
 def test_a_spec_command_loads_only_its_own_command_module(tmp_path):
     """`lfd spec learn` builds no other command group and imports no torch, gymnasium or envs."""
     traces = tmp_path / "t.jsonl"

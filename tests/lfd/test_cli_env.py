@@ -38,7 +38,7 @@ def test_bad_layout_file_is_one_clear_line(tmp_path):
     p.write_text("#####\n#>.?#\n#####\n")
     r = runner.invoke(app, ["env", "info", str(p)])
     assert r.exit_code == 2
-    assert "bad.txt: row 1, column 3: unknown character" in r.stderr
+    assert "bad.txt:2: row 1, column 3: unknown character" in r.stderr
     assert "Traceback" not in r.output
 
 

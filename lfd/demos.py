@@ -588,13 +588,15 @@ def save_demos(demos: Demos, out_dir: str | Path) -> Path:
     return out
 
 
-def _indices(values, mp: Path, i: int, what: str) -> np.ndarray:
-    """A trajectory's states or actions as int64; floats (``29.5``) and booleans are refused,
-    where ``np.asarray(..., dtype=int64)`` would truncate them."""
-    if not isinstance(values, list) or not all(
-        isinstance(v, int) and not isinstance(v, bool) for v in values
-    ):
-        raise DemosError(f"{mp}: trajectory {i}: every {what} must be an integer index")
+def _indices(values, mp: Path, i: int | None, what: str) -> np.ndarray:
+    """A trajectory's states or actions (or ``layout_of``, ``i=None``) as int64; floats (``29.5``)
+    and booleans are refused, where ``np.asarray(..., dtype=int64)`` would truncate them."""
+    where = f"{mp}: trajectory {i}" if i is not None else str(mp)
+    if not isinstance(values, list):
+        raise DemosError(f"{where}: expected a list of {what}s, got {type(values).__name__}")
+    for t, v in enumerate(values):
+        if not isinstance(v, int) or isinstance(v, bool):
+            raise DemosError(f"{where}: every {what} must be an integer index, got {v!r} at position {t}")
     return np.asarray(values, dtype=np.int64)
 
 
@@ -619,7 +621,7 @@ def load_demos(demos_dir: str | Path, env: str | EnvSpec | None = None) -> Demos
         layouts = tuple(
             EnvSpec.from_dict(e, source=f"{mp} (layouts[{i}])") for i, e in enumerate(meta.pop("layouts", []))
         )
-        layout_of = [int(i) for i in meta.pop("layout_of", [])]
+        layout_of = _indices(meta.pop("layout_of", []), mp, None, "layout_of entry").tolist()
     except DemosError:
         raise
     except LayoutError as e:

@@ -23,7 +23,7 @@ def record(
         None,
         "--env",
         help="env id or layout file (default: the policy's own); repeat it, or give a range, "
-        "generated:NAME:FIRST-LAST (such as the family train and 0-99), for demonstrations on several layouts (the oracle of each layout, or "
+        "generated:NAME:FIRST-LAST (NAME a family such as train, FIRST-LAST a range such as 0-99), for demonstrations on several layouts (the oracle of each layout, or "
         "the policy placed on each), the layout recorded per trajectory",
     ),
     seed: int = typer.Option(0, "--seed", min=0),

@@ -48,6 +48,8 @@ def learn(
     for p in theirs:
         if p in given:
             fail(f"--{p} is not an option of --method {m.value} (it has no effect there)")
+    if m is Method.counts:
+        choice_or_fail(Explore, explore, "--explore")
     if "demos" in given and explore != "demos":
         fail("--demos is read only with --explore demos")
     unk = choice_or_fail(Unknown, unknown, "--unknown")

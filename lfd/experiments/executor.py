@@ -216,7 +216,12 @@ def unreachable(address: str, timeout: float = PROBE_TIMEOUT_S) -> str | None:
     except socket.gaierror:
         return f"unknown host {host!r}"
     except ConnectionRefusedError:
-        return f"nothing listens on port {port} of {host} (connection refused; start a cluster there with `ray start --head --port {port}`)"
+        how = (
+            "a Ray Client server (`ray start --head --ray-client-server-port " + port + "`)"
+            if address.startswith("ray://")
+            else f"a cluster (`ray start --head --port {port}`)"
+        )
+        return f"nothing listens on port {port} of {host} (connection refused; start {how} there)"
     except TimeoutError:
         return f"no answer from {host}:{port} within {timeout:g} s"
     except OSError as e:

@@ -127,6 +127,8 @@ def _yaml_load(text: str) -> Any:
     def mapping(loader, node, deep=False):
         seen = set()
         for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":  # `<<: *anchor`; its keys may be overridden
+                continue
             key = loader.construct_object(key_node, deep=deep)
             if key in seen:
                 raise yaml.constructor.ConstructorError(
@@ -164,13 +166,16 @@ def parse_spec(raw: Any, source: str = "<spec>") -> SweepSpec:
     env_list = raw.get("envs")
     if not (isinstance(env_list, list) and env_list and all(isinstance(e, str) for e in env_list)):
         _fail(source, "envs", "a non-empty list of env names or layout files")
-    eval_list = raw.get("eval_envs") or []
+    eval_list = raw.get("eval_envs", [])
+    if eval_list is None:
+        eval_list = []
     if not (isinstance(eval_list, list) and all(isinstance(e, str) for e in eval_list)):
         _fail(source, "eval_envs", f"a list of env names or layout files, got {raw.get('eval_envs')!r}")
     for key, values in (("seeds", seeds), ("envs", env_list), ("eval_envs", eval_list)):
         if len(set(values)) < len(values):
             twice = next(v for i, v in enumerate(values) if v in values[:i])
-            _fail(source, key, f"{twice!r} is listed twice (each would give the same cells again)")
+            again = "be evaluated on twice" if key == "eval_envs" else "give the same cells again"
+            _fail(source, key, f"{twice!r} is listed twice (it would {again})")
     for key in ("envs", "eval_envs"):
         for i, e in enumerate(raw.get(key) or []):
             try:

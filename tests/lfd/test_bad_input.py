@@ -186,9 +186,6 @@ def test_bad_output_paths_give_one_line(work, tmp_path, args):
             ("evaluate", "oracle:" + ENV, "--episodes", "100000000000000000000"),
             "--episodes must be at most 10,000,000",
         ),
-        # settings that ask for more memory than the machine has (864 GiB, 73 TiB): tracebacks
-        (("synth", ENV, "{spec}", "--out", "{dir}/p.json", "--horizon", "1000000000"), "out of memory"),
-        (("model", "learn", ENV, "--steps", "10000000000000", "--out", "{dir}/m.json"), "out of memory"),
         (("imitate", "gail", "{demos}", "--out", "{dir}/g", "--timesteps", "1000"), "less than one round"),
         (("spec", "learn", "{traces}", "--out", "{dir}/s.json", "--eps", "5"), "eps"),
         (("compare", "--tiny", "--seeds", "0", "--out", "{dir}/c"), "--seeds"),
@@ -546,3 +543,16 @@ def test_misleading_messages_now_say_what_is_wrong(tmp_path):
     }  # fmt: skip
     (tmp_path / "task.json").write_text(json.dumps(task))
     one_error_line(run("task", "show", tmp_path / "task.json"), "'accepting' must be a list, got 'done'")
+
+
+def test_a_setting_that_asks_for_more_memory_than_there_is_is_one_line(monkeypatch):
+    """numpy's MemoryError (``synth --horizon 1000000000`` asked for 864 GiB, ``model learn
+    --steps 10000000000000`` for 73 TiB) was a traceback. Raised here by a stand-in, so that the
+    test does not depend on whether the machine's kernel refuses such an allocation up front."""
+    import envs
+
+    def huge(*a, **k):
+        raise MemoryError("Unable to allocate 864. GiB for an array with shape (1000000001, 116)")
+
+    monkeypatch.setattr(envs.EnvSpec, "resolve", huge)
+    one_error_line(run("env", "info", ENV), "out of memory: Unable to allocate 864. GiB")

@@ -71,6 +71,7 @@ def test_a_malformed_spec_names_the_file_and_the_key(tmp_path):
         "envs: [SlipperyDistShift1-v0]\neval_envs: SlipperyDistShift2-v0\nmethods: [bc]\n": "eval_envs: a list",
         "envs: [SlipperyDistShift1-v0]\nmethods: [bc]\ndemos: {n: 3, foo: 1}\n": "demos.foo: unknown key",
         "envs: [SlipperyDistShift1-v0]\nsettings: {nosuch: 1}\nmethods: [bc]\n": "settings.nosuch: no method",
+        "envs: [SlipperyDistShift1-v0]\neval_envs: ''\nmethods: [bc]\n": "eval_envs: a list",
     }
     for i, (text, key) in enumerate(cases.items()):
         p = spec_file(tmp_path, text, f"s{i}.yaml")
@@ -97,7 +98,9 @@ def test_unreachable_tells_why_nothing_answers_at_an_address():
 
     port = free_port()
     for address in (f"127.0.0.1:{port}", f"ray://127.0.0.1:{port}"):
-        assert "connection refused" in unreachable(address) and f"--port {port}" in unreachable(address)
+        assert "connection refused" in unreachable(address)
+    assert f"`ray start --head --port {port}`" in unreachable(f"127.0.0.1:{port}")
+    assert f"--ray-client-server-port {port}" in unreachable(f"ray://127.0.0.1:{port}")
     assert unreachable("nosuchhost.invalid:6379") == "unknown host 'nosuchhost.invalid'"
     with socket.socket() as s:  # something listens: Ray's own connection decides the rest
         s.bind(("127.0.0.1", 0))
@@ -123,6 +126,15 @@ def test_an_address_where_nothing_listens_is_one_error_line_not_ray_s_retries(tm
         assert not (tmp_path / args[0]).exists()
     with pytest.raises(RayStartError, match=f"the cluster at 127.0.0.1:{port}: nothing listens"):
         ray_init(1, f"127.0.0.1:{port}")
+
+
+def test_yaml_merge_keys_may_be_overridden_and_are_not_keys_given_twice(tmp_path):
+    text = (
+        "envs: [SlipperyDistShift1-v0]\nmethods:\n  - {method: bc, settings: &s {n_epochs: 3}}\n"
+        "  - {method: bc, settings: {<<: *s, n_epochs: 4}}\n"
+    )
+    spec = load_spec(spec_file(tmp_path, text, "merge.yaml"))
+    assert [dict(c.settings)["n_epochs"] for c in spec.cells] == [3, 4]
 
 
 def test_a_second_run_redoes_nothing(tmp_path):

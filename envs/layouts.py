@@ -300,7 +300,7 @@ def _parse_legend(lines: list[tuple[int, str]], rows: list[str], name: str) -> t
     on_map = {c for r in rows for c in r}
     entries: dict[str, tuple[int, LegendEntry]] = {}
     for no, raw in lines:
-        where = f"{name}: line {no}"
+        where = f"{name}:{no}"
         if ":" not in raw:
             raise LayoutError(
                 f"{where}: expected 'X: name [terminal] [colour=C]' in the legend, got {raw.strip()!r}"
@@ -350,7 +350,7 @@ def _parse_legend(lines: list[tuple[int, str]], rows: list[str], name: str) -> t
             other = prev if blame == c else c
             what = "the floor ('.')" if other is None else repr(other)
             raise LayoutError(
-                f"{name}: line {entries[blame][0]}: the label {lab!r} of {blame!r} is already the label of {what}"
+                f"{name}:{entries[blame][0]}: the label {lab!r} of {blame!r} is already the label of {what}"
             )
         owner[lab] = c
     return tuple(e for _, (_, e) in sorted(entries.items()))

@@ -111,7 +111,8 @@ def test_bad_legends_fail_with_file_line_and_reason(tmp_path, legend, needle):
     with pytest.raises(LayoutError) as e:
         load_layout(p)
     msg = str(e.value)
-    assert msg.startswith(f"{p}: ") and needle in msg, msg
+    no, reason = needle.removeprefix("line ").split(": ", 1)  # FILE:LINE: reason, as trace files
+    assert msg.startswith(f"{p}:{no}: ") and reason in msg, msg
 
 
 def test_minigrid_ends_the_episode_on_a_terminal_letter():

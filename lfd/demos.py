@@ -626,7 +626,7 @@ def load_demos(demos_dir: str | Path, env: str | EnvSpec | None = None) -> Demos
         raise
     except LayoutError as e:
         raise DemosError(str(e)) from None
-    except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError, ValueError) as e:
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError, ValueError) as e:
         raise DemosError(f"{mp}: corrupt ({type(e).__name__}: {e})") from None
     if not states:
         raise DemosError(f"{d}: holds no demonstrations")

@@ -26,6 +26,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import zipfile
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from enum import Enum
@@ -476,7 +477,7 @@ def _load_tabular(path: Path, m: PolicyManifest):
     try:
         with np.load(path) as z:
             pi = z["pi"]
-    except (OSError, ValueError, KeyError) as e:
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as e:
         raise PolicyError(f"{path}: cannot read the tabular policy ({type(e).__name__}: {e})") from None
     return TabularPolicy(pi, name=m.method)
 

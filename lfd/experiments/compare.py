@@ -159,6 +159,11 @@ def _pipeline_cell(cell: tuple[str, int, RunLayout], report) -> dict:
     return run_pipeline(train_env, seed, layout, report=report)
 
 
+class PipelineError(ValueError):
+    """A pipeline stopped on bad input (a corrupt file in the run folder, ...); the message says
+    which pipeline, which file and why."""
+
+
 def run_pipelines(
     layout: RunLayout,
     on_stage: Callable[[Stage], None] | None = None,
@@ -176,6 +181,8 @@ def run_pipelines(
     failed = [(c[:2], o) for c, o in zip(cells, outcomes) if not o.ok]
     if failed:
         (env, seed), o = failed[0]
+        if o.bad_input:  # a file of the run folder that cannot be used, and why: one line
+            raise PipelineError(f"the pipeline of {env}, seed {seed}: {o.error.split(': ', 1)[-1]}")
         raise RuntimeError(f"the pipeline of {env}, seed {seed} failed: {o.error}\n{o.details}")
     return [o.value for o in outcomes]
 

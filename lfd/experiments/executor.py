@@ -36,6 +36,8 @@ class Outcome:
     value: Any = None
     error: str | None = None
     details: str | None = None
+    #: the error is one of the project's own (bad input: a file, a setting), not a crash
+    bad_input: bool = False
 
     @property
     def ok(self) -> bool:
@@ -46,7 +48,12 @@ def _guard(fn, cell, report) -> Outcome:
     try:
         return Outcome(fn(cell, report))
     except Exception as e:
-        return Outcome(None, f"{type(e).__name__}: {e}", traceback.format_exc())
+        ours = any(
+            c.__module__.split(".")[0] in ("envs", "automata", "synthesis", "lfd")
+            for c in type(e).__mro__
+            if issubclass(c, Exception)
+        )
+        return Outcome(None, f"{type(e).__name__}: {e}", traceback.format_exc(), ours)
 
 
 _EVENTS = None

@@ -10,6 +10,7 @@ Every step is cached in the folders of :class:`~lfd.experiments.layout.RunLayout
 from __future__ import annotations
 
 import json
+import logging
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -25,6 +26,8 @@ from lfd.experiments.layout import RunLayout
 from lfd.experiments.report import EVAL_FIELDS, OK
 from lfd.learners.base import METRICS_FILE, TrainResult
 from lfd.policies import PolicyError
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -42,8 +45,19 @@ Report = Callable[[Stage], None]
 FINISHED = "finished"
 
 
-def _read_json(path: Path) -> Any:
-    return json.loads(path.read_text()) if path.exists() else None
+def read_cache(path: Path, valid: Callable[[Any], bool] = lambda d: True) -> Any:
+    """A cached result (JSON), or None when there is none or it is not one that this code wrote
+    (junk, or ``valid(d)`` false): the step is then done again, with a warning."""
+    if not path.exists():
+        return None
+    try:
+        d = json.loads(path.read_text(encoding="utf-8"))
+        if valid(d):
+            return d
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        pass
+    log.warning("%s: not a result this comparison wrote; doing it again", path)
+    return None
 
 
 def train_cell(layout: RunLayout, method: str, train_env: str, seed: int, demos) -> TrainResult:
@@ -80,7 +94,7 @@ def eval_row(
     method's label-trace distribution and the demonstrator's (``reference()``, sampled through
     the model, :data:`FIDELITY_SAMPLES` traces each)."""
     cache = layout.evaluation(train_env, seed, method, eval_env)
-    hit = _read_json(cache)
+    hit = read_cache(cache, lambda d: isinstance(d, dict) and isinstance(d.get("status"), str))
     if hit is None:
         t0 = time.perf_counter()
         try:

@@ -4,13 +4,13 @@ which ALERGIA setting transfers. Both report exact values on the tabular model."
 from __future__ import annotations
 
 import dataclasses
-import json
 
 from automata.atomic import write_json_atomic
 from envs import EnvSpec
 from lfd import learners
 from lfd.demos import load_demos
 from lfd.experiments.layout import RunLayout, short_hash
+from lfd.experiments.pipeline import read_cache
 
 
 def demo_size_study(train_env: str, seed: int, layout: RunLayout) -> list[dict]:
@@ -22,7 +22,16 @@ def demo_size_study(train_env: str, seed: int, layout: RunLayout) -> list[dict]:
     cache = (
         d / f"demo_sizes-{short_hash([layout.demos_key(train_env, seed), list(cfg.demo_size_methods)])}.json"
     )
-    rows = json.loads(cache.read_text()) if cache.exists() else []
+    rows = (
+        read_cache(
+            cache,
+            lambda d: (
+                isinstance(d, list)
+                and all(isinstance(r, dict) and {"method", "n_demos"} <= set(r) for r in d)
+            ),
+        )
+        or []
+    )
     done = {(r["method"], r["n_demos"]) for r in rows}
     demos = load_demos(layout.demos(train_env, seed), env=train_env)
     mdp = EnvSpec.resolve(train_env).mdp()

@@ -33,6 +33,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import json
+import logging
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -53,6 +54,9 @@ METRICS = (
     "env_interactions",
     "wall_time_s",
 )
+
+
+log = logging.getLogger(__name__)
 
 
 class SweepSpecError(ValueError):
@@ -282,8 +286,8 @@ def run_cell(args: tuple[Cell, SweepSpec, str], report: Callable | None = None) 
     cell, spec, out = args
     d = Path(out) / "cells" / cell.key
     done = d / "rows.json"
-    if done.exists():
-        return json.loads(done.read_text())
+    if done.exists() and (rows := _cached_rows(done, cell.key)) is not None:
+        return rows
     entry = learners.get(cell.method)
     learner = entry.learner()
     demos = None
@@ -326,6 +330,27 @@ def run_cell(args: tuple[Cell, SweepSpec, str], report: Callable | None = None) 
     return rows
 
 
+def _cached_rows(p: Path, key: str, warn: bool = True) -> list[dict] | None:
+    """A finished cell's rows, or None (the cell is run again, with a warning) when ``p`` is not
+    what :func:`run_cell` wrote for the cell ``key``: junk, an empty list, another cell's rows."""
+    try:
+        rows = json.loads(p.read_text(encoding="utf-8"))
+        ok = (
+            isinstance(rows, list)
+            and rows
+            and all(
+                isinstance(r, dict) and r.get("cell") == key and "metric" in r and "value" in r for r in rows
+            )
+        )
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        ok = False
+    if not ok:
+        if warn:
+            log.warning("%s: not this cell's rows; running the cell again", p)
+        return None
+    return rows
+
+
 # --- the sweep ---------------------------------------------------------------------------
 @dataclass(frozen=True)
 class SweepResult:
@@ -349,7 +374,10 @@ def run_sweep(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    cached = sum((out / "cells" / c.key / "rows.json").exists() for c in spec.cells)
+    cached = sum(
+        (p := out / "cells" / c.key / "rows.json").exists() and _cached_rows(p, c.key, warn=False) is not None
+        for c in spec.cells
+    )
     n_done = [0]
 
     def done(i: int, o: Outcome) -> None:
@@ -458,7 +486,7 @@ def plot_curves(out: str | Path, optimal: dict[str, float] | None = None) -> lis
     out = Path(out)
     groups: dict[str, dict[str, list]] = {}
     for rows_file in sorted((out / "cells").glob("*/rows.json")):
-        rows = json.loads(rows_file.read_text())
+        rows = _cached_rows(rows_file, rows_file.parent.name, warn=False)
         curve_file = rows_file.parent / "run" / "learning_curve.json"
         if not rows or not curve_file.exists():
             continue
@@ -473,8 +501,15 @@ def plot_curves(out: str | Path, optimal: dict[str, float] | None = None) -> lis
                 if k not in skip and k not in ("curve_every", "total_timesteps")
             )
         )
-        curve = json.loads(curve_file.read_text())
-        if not curve or not all("timesteps" in q and "exact_value" in q for q in curve):
+        try:
+            curve = json.loads(curve_file.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+            raise SweepSpecError(f"{curve_file}: not a learning curve ({type(e).__name__}: {e})") from None
+        if (
+            not isinstance(curve, list)
+            or not curve
+            or not all(isinstance(q, dict) and "timesteps" in q and "exact_value" in q for q in curve)
+        ):
             continue  # not a curve over environment steps (BC logs epochs)
         groups.setdefault(r["env"], {}).setdefault(label.strip(), []).append(
             (np.array([p["timesteps"] for p in curve]), np.array([p["exact_value"] for p in curve]))

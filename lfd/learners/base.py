@@ -122,7 +122,17 @@ class TrainResult:
     @classmethod
     def read(cls, out: str | Path, policy: Any = None) -> TrainResult:
         """The result saved in ``out/metrics.json`` (the curve is not kept there)."""
-        d = json.loads((Path(out) / METRICS_FILE).read_text())
+        from automata.atomic import OutputError
+
+        p = Path(out) / METRICS_FILE
+        try:
+            d = json.loads(p.read_text(encoding="utf-8"))
+            if not isinstance(d, dict) or not {"method", "env", "seed"} <= set(d):
+                raise ValueError("not a training result")
+        except (OSError, ValueError) as e:  # JSONDecodeError and UnicodeDecodeError are ValueErrors
+            raise OutputError(
+                f"{p}: not a training result ({type(e).__name__}: {e}); remove {Path(out)} to train it again"
+            ) from None
         ev_fields = {f.name for f in dataclasses.fields(EvalResult)}
         ev = EvalResult(**{k: d[k] for k in ev_fields}) if ev_fields <= set(d) else None
         core = {"method", "env_id", "env", "seed", "demonstrations", "env_interactions", "wall_time_s"}
@@ -139,6 +149,39 @@ class TrainResult:
             d["wall_time_s"],
             info,
         )
+
+
+def _read_run_file(p: Path) -> dict | None:
+    """A folder's ``run.json``, None if there is none; :class:`OutputError` naming it when it is
+    not a run record (junk, another JSON value, a folder)."""
+    from automata.atomic import OutputError
+
+    if not p.exists():
+        return None
+    why = None
+    try:
+        d = json.loads(p.read_text(encoding="utf-8")) if p.is_file() else None
+        if p.is_file() and not (isinstance(d, dict) and isinstance(d.get("outputs", []), list)):
+            why = "not a run record"
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        why = f"not a run record ({type(e).__name__}: {' '.join(str(e).split())})"
+    if not p.is_file():
+        why = "is not a file"
+    if why is not None:
+        raise OutputError(f"{p}: {why}; not writing into {p.parent} (remove it, or choose another --out)")
+    return d
+
+
+def _record_outputs(out: Path, before: set[str]) -> None:
+    """Add the entries of ``out`` that the run created (not in ``before``) to its ``run.json``."""
+    try:
+        stamp = json.loads((out / RUN_FILE).read_text())
+        new = set(os.listdir(out)) - before - {RUN_FILE}
+    except (OSError, ValueError):
+        return
+    if new - set(stamp.get("outputs", [])):
+        stamp["outputs"] = sorted(set(stamp.get("outputs", [])) | new)
+        write_json_atomic(out / RUN_FILE, stamp)
 
 
 def setting(default: Any, help: str, **metadata: Any) -> Any:
@@ -372,7 +415,13 @@ class Learner(ABC):
         out, resume = self._claim(Path(out), spec, config, seed, resume, overwrite)
         before = set(os.listdir(out))
         t0 = time.perf_counter()
-        fitted = self.fit(demos if self.uses_demos else None, spec, config, seed, out, progress, resume)
+        try:
+            fitted = self.fit(demos if self.uses_demos else None, spec, config, seed, out, progress, resume)
+        except BaseException:
+            # An interrupted (or failed) run's checkpoints are its outputs too: a later --overwrite
+            # removes them, so that no other run resumes from them.
+            _record_outputs(out, before)
+            raise
         wall = time.perf_counter() - t0
         ev = (
             evaluate(fitted.policy, spec, episodes=eval_episodes, seed=10_000 + seed)
@@ -393,9 +442,7 @@ class Learner(ABC):
         )
         write_json_atomic(out / CURVE_FILE, [dict(p) for p in res.curve])
         write_json_atomic(out / METRICS_FILE, res.to_dict())
-        stamp = json.loads((out / RUN_FILE).read_text())
-        stamp["outputs"] = sorted(set(stamp["outputs"]) | (set(os.listdir(out)) - before - {RUN_FILE}))
-        write_json_atomic(out / RUN_FILE, stamp)
+        _record_outputs(out, before)
         return res
 
     def _claim(self, out: Path, spec: EnvSpec, config: Any, seed: int, resume: bool, overwrite: bool):
@@ -413,7 +460,7 @@ class Learner(ABC):
         check_output_dir(
             out, f"outputs of {'an' if self.name[:1] in 'aeiou' else 'a'} {self.name} run", RUN_FILE
         )
-        old = json.loads((out / RUN_FILE).read_text()) if (out / RUN_FILE).is_file() else None
+        old = _read_run_file(out / RUN_FILE)
         outputs: list[str] = []
         if old is not None:
             same = {k: v for k, v in old.items() if k != "outputs"} == stamp
@@ -424,6 +471,16 @@ class Learner(ABC):
                     "choose another --out"
                 )
             if not same:
+                for name in old.get("outputs", []):
+                    if (
+                        not isinstance(name, str)
+                        or name in ("", ".", "..", RUN_FILE)
+                        or Path(name).name != name
+                    ):
+                        raise OutputError(
+                            f"{out / RUN_FILE}: lists {name!r} among its outputs, which is not a file of "
+                            f"{out}; not removing anything (remove the folder yourself, or choose another --out)"
+                        )
                 for name in old.get("outputs", []):
                     target = out / name
                     if target.is_dir() and not target.is_symlink():

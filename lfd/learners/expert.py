@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from automata.atomic import atomic_path, write_json_atomic
+from automata.atomic import OutputError, atomic_path, write_json_atomic
 from envs import EnvSpec
 from lfd.learners._sb3 import make_ppo, rollout_callback, set_torch_threads
 from lfd.learners.base import Fitted, Learner, Progress, TrainResult, setting, validate_fields
@@ -176,6 +176,8 @@ class PPOExpert(Learner):
         set_torch_threads(1)
         cfg = config.ppo()
         ckpt_dir = out / "checkpoints"
+        if ckpt_dir.exists() and not ckpt_dir.is_dir():
+            raise OutputError(f"{ckpt_dir}: is not a folder; the checkpoints go there (remove it)")
         ckpt_dir.mkdir(parents=True, exist_ok=True)
         mdp = env.mdp()
         task = memory = None
@@ -210,14 +212,26 @@ class PPOExpert(Learner):
 
         ck = _latest_checkpoint(ckpt_dir) if resume else None
         if ck is not None:
-            model = PPO.load(ck[0], env=venv, device="cpu")
+            try:
+                model = PPO.load(ck[0], env=venv, device="cpu")
+            except Exception as e:  # zipfile's, torch's, SB3's own: a file written by something else
+                raise OutputError(
+                    f"{ck[0]}: not a readable checkpoint ({type(e).__name__}: {' '.join(str(e).split())[:200]}); "
+                    "remove it to resume from an earlier one, or pass --no-resume"
+                ) from None
             log.info("resuming from %s at %d steps", ck[0], ck[1])
         else:
             model = make_ppo(venv, seed, cfg)
         curve: list[dict] = []
         curve_path = out / CURVE_FILE
         if ck is not None and curve_path.exists():
-            curve = [c for c in json.loads(curve_path.read_text()) if c["timesteps"] <= ck[1]]
+            try:
+                curve = [c for c in json.loads(curve_path.read_text()) if c["timesteps"] <= ck[1]]
+            except (OSError, ValueError, TypeError, KeyError) as e:
+                raise OutputError(
+                    f"{curve_path}: not this run's learning curve ({type(e).__name__}: {e}); remove it "
+                    "(the resumed run then logs its curve from the checkpoint on), or pass --no-resume"
+                ) from None
         every = config.curve_every
 
         last_ckpt = model.num_timesteps

@@ -556,3 +556,22 @@ def test_a_setting_that_asks_for_more_memory_than_there_is_is_one_line(monkeypat
 
     monkeypatch.setattr(envs.EnvSpec, "resolve", huge)
     one_error_line(run("env", "info", ENV), "out of memory: Unable to allocate 864. GiB")
+
+
+def test_overwrite_removes_only_the_run_s_own_files(work, tmp_path):
+    """`--overwrite` removed whatever run.json listed as outputs: `../precious.txt`, an absolute
+    path, `.` (the whole folder, the user's notes in it). A junk run.json was a traceback."""
+    out = tmp_path / "o"
+    assert run("imitate", "synthesis-reach", work / "demos", "--out", out).exit_code == 0
+    stamp = json.loads((out / "run.json").read_text())
+    (tmp_path / "precious.txt").write_text("keep\n")
+    for bad in ("../precious.txt", str(tmp_path / "precious.txt"), "."):
+        (out / "run.json").write_text(json.dumps({**stamp, "outputs": [*stamp["outputs"], bad]}))
+        r = run("imitate", "synthesis-reach", work / "demos", "--out", out, "--eps", "0.2", "--overwrite")
+        one_error_line(r, f"lists {bad!r} among its outputs, which is not a file of")
+        assert (tmp_path / "precious.txt").exists() and (out / "policy.json").exists()
+    for junk in ("{junk", "[1, 2]"):
+        (out / "run.json").write_text(junk)
+        one_error_line(
+            run("imitate", "synthesis-reach", work / "demos", "--out", out), "run.json: not a run record"
+        )

@@ -114,6 +114,30 @@ def test_second_run_reuses_artifacts(tiny_run):
     assert second["wall_time_s"] < first["wall_time_s"]
 
 
+def test_a_damaged_cache_file_is_redone_or_named(tiny_run, tmp_path):
+    """An evaluation cached as ``{}`` gave a blank row in the tables, junk a traceback: it is
+    evaluated again. A training result that is junk stops the run with one line naming it (the
+    pipeline's own error, not a traceback of RuntimeError)."""
+    import shutil
+
+    out, first = tiny_run
+    c = tmp_path / "c"
+    shutil.copytree(out, c)
+    evals = sorted(c.glob("cache/*/seed0/bc-*/eval/*.json"))
+    assert evals
+    evals[0].write_text("{}")
+    evals[-1].write_text("{junk")
+    r = CliRunner().invoke(app, ["compare", "--tiny", "--seeds", "2", "--out", str(c), "--json"])
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["transfer"] == first["transfer"] and "doing it again" in r.stderr
+    metrics = next(iter(c.glob("cache/*/seed0/bc-*/metrics.json")))
+    metrics.write_text("{junk")
+    r = CliRunner().invoke(app, ["compare", "--tiny", "--seeds", "2", "--out", str(c)])
+    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("error: ")]
+    assert r.exit_code == 2 and len(lines) == 1, r.output
+    assert f"{metrics}: not a training result" in lines[0] and "Traceback" not in r.output
+
+
 NOTEBOOK_CHECKS = {
     # notebook: text each must show in its outputs (the results it is for)
     "01_pipeline.ipynb": ["states, labels", "most likely traces", "reach"],

@@ -1,4 +1,5 @@
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -53,3 +54,51 @@ def test_ppo_expert_reaches_99_percent_of_optimal(tmp_path, seed):
     assert m.info["exact_value"] >= 0.99 * m.info["optimal_value"]
     assert m.evaluation.success_rate >= 0.99
     assert abs(m.evaluation.mean_return - m.info["exact_value"]) <= 3 * m.evaluation.return_se + 1e-9
+
+
+def test_a_corrupt_file_to_resume_from_is_one_error_naming_it(tmp_path):
+    """A checkpoint or curve written by something else (truncated, junk) was a traceback from
+    zipfile or json; a `checkpoints` that is a file, from mkdir."""
+    from automata.atomic import OutputError
+
+    out = tmp_path / "e"
+    train_expert(ENV, out, timesteps=2048, checkpoint_every=2048, eval_episodes=0)
+    ck = out / "checkpoints" / "ppo_2048_steps.zip"
+    good = ck.read_bytes()
+    ck.write_bytes(good[:1000])
+    with pytest.raises(OutputError, match=r"ppo_2048_steps\.zip: not a readable checkpoint .*--no-resume"):
+        train_expert(ENV, out, timesteps=4096, checkpoint_every=2048, eval_episodes=0)
+    ck.write_bytes(good)
+    (out / "curve.json").write_text("{junk")
+    with pytest.raises(OutputError, match=r"curve\.json: not this run's learning curve"):
+        train_expert(ENV, out, timesteps=4096, checkpoint_every=2048, eval_episodes=0)
+    (out / "curve.json").write_text("[]")
+    shutil.rmtree(out / "checkpoints")
+    (out / "checkpoints").write_text("x")
+    with pytest.raises(OutputError, match="checkpoints: is not a folder"):
+        train_expert(ENV, out, timesteps=4096, checkpoint_every=2048, eval_episodes=0)
+
+
+def test_an_interrupted_run_s_checkpoints_go_with_overwrite(tmp_path, monkeypatch):
+    """An interrupted run wrote checkpoints before run.json listed its outputs; `--overwrite`
+    with other settings left them, and the next run of those settings resumed from the other
+    seed's model."""
+    import lfd.learners.expert as expert
+
+    out = tmp_path / "e"
+    real = expert.PPOExpert.fit
+
+    def interrupted(self, demos, env, config, seed, out, *a, **k):
+        (out / "checkpoints").mkdir(parents=True, exist_ok=True)
+        (out / "checkpoints" / "ppo_30720_steps.zip").write_bytes(b"a checkpoint of seed 0")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(expert.PPOExpert, "fit", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        train_expert(ENV, out, timesteps=40_000, seed=0, eval_episodes=0)
+    assert "checkpoints" in json.loads((out / "run.json").read_text())["outputs"]
+    monkeypatch.setattr(expert.PPOExpert, "fit", real)
+    import lfd
+
+    lfd.train("expert", None, ENV, seed=1, out=out, eval_episodes=0, overwrite=True, total_timesteps=2048)
+    assert not (out / "checkpoints" / "ppo_30720_steps.zip").exists()

@@ -163,3 +163,28 @@ def test_train_refuses_a_folder_of_other_settings_unless_overwrite(tmp_path, ora
     assert json.loads((out / "metrics.json").read_text())["config"]["eps"] == 0.3
     with pytest.raises(TypeError, match="overwrite must be True or False"):
         lfd.train("synthesis-reach", oracle_demos, out=out, eval_episodes=5, overwrite="no")
+
+
+def test_gail_refuses_to_resume_from_files_it_did_not_write(tmp_path, oracle_demos):
+    """A truncated model.zip, a junk reward_net.pt, a cut curve.csv: tracebacks (and, for the
+    cut curve, a run that reported 256 steps for 1,280), now one error naming the file."""
+    import shutil
+
+    from automata.atomic import OutputError
+    from lfd.learners.gail import GAILConfig, train_gail
+
+    cfg = GAILConfig(total_timesteps=2048, n_steps=128, n_envs=4, lr_schedule="constant")
+    g = tmp_path / "g"
+    train_gail(oracle_demos, ENV, g, cfg, seed=0)
+    more = dataclasses.replace(cfg, total_timesteps=4096)
+    for name, damage, needle in (
+        ("model.zip", lambda b: b[:100], "model.zip: cannot resume from it"),
+        ("reward_net.pt", lambda b: b"junk", "reward_net.pt: cannot resume from it"),
+        ("curve.csv", lambda b: b"\n".join(b.split(b"\n")[:3]) + b"\n", "curve.csv: holds 2 complete rounds"),
+    ):
+        shutil.copytree(g, tmp_path / "h", dirs_exist_ok=False)
+        p = tmp_path / "h" / name
+        p.write_bytes(damage(p.read_bytes()))
+        with pytest.raises(OutputError, match=needle):
+            train_gail(oracle_demos, ENV, tmp_path / "h", more, seed=0)
+        shutil.rmtree(tmp_path / "h")

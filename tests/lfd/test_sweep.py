@@ -128,6 +128,23 @@ def test_an_address_where_nothing_listens_is_one_error_line_not_ray_s_retries(tm
         ray_init(1, f"127.0.0.1:{port}")
 
 
+def test_a_cell_whose_rows_file_is_not_its_own_runs_again(tmp_path):
+    """A cell's rows.json of junk, ``[]`` or another cell's rows: a traceback, a cell missing
+    from results.csv, or its rows twice, all with exit 0; now the cell runs again."""
+    spec = load_spec(spec_file(tmp_path))
+    first = run_sweep(spec, tmp_path / "out", workers=1)
+    cells = sorted((tmp_path / "out" / "cells").glob("*/rows.json"))
+    cells[0].write_text("{junk")
+    cells[1].write_text("[]")
+    cells[2].write_text(cells[3].read_text())
+    again = run_sweep(spec, tmp_path / "out", workers=1)
+    assert again.cached == 1 and not again.failures and numbers(again.rows) == numbers(first.rows)
+    curve = next(iter((tmp_path / "out" / "cells").glob("*/run/learning_curve.json")))
+    curve.write_text("{junk")
+    r = runner.invoke(app, ["sweep", "report", str(tmp_path / "out")])
+    assert r.exit_code == 2 and "learning_curve.json: not a learning curve" in r.stderr, r.output
+
+
 def test_yaml_merge_keys_may_be_overridden_and_are_not_keys_given_twice(tmp_path):
     text = (
         "envs: [SlipperyDistShift1-v0]\nmethods:\n  - {method: bc, settings: &s {n_epochs: 3}}\n"

@@ -47,6 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from automata.atomic import write_text_atomic
+from automata.jsonfile import loads
 from automata.pdfa import PDFA, PDFAError, read_json
 
 FORMAT_NAME, FORMAT_VERSION = "lfd-dfa", 1
@@ -303,10 +304,10 @@ class DFA:
 def _read_json(path: str | Path):
     p = Path(path)
     try:
-        return json.loads(p.read_text(encoding="utf-8"))
+        return loads(p.read_text(encoding="utf-8"))
     except OSError as e:
         raise PDFAError(f"{p}: cannot read: {e.strerror}") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+    except (ValueError, RecursionError) as e:  # JSONDecodeError, UnicodeDecodeError, a key twice
         raise PDFAError(f"{p}: not a DFA file (not JSON: {e})") from None
 
 

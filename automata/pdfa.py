@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from automata.atomic import atomic_path, write_text_atomic
+from automata.jsonfile import loads
 
 FORMAT_NAME = "lfd-pdfa"
 FORMAT_VERSION = 1
@@ -44,7 +45,7 @@ def read_json(p: Path, what: str):
     """The JSON value in the file ``p``; :class:`PDFAError` naming ``p`` when it cannot be read
     or is not JSON (``what`` says what the file should have been)."""
     try:
-        return json.loads(p.read_text(encoding="utf-8"))
+        return loads(p.read_text(encoding="utf-8"))
     except OSError as e:
         raise PDFAError(f"{p}: cannot read: {e.strerror}") from None
     except (ValueError, RecursionError) as e:  # JSONDecodeError, UnicodeDecodeError, huge integers

@@ -39,25 +39,13 @@ from enum import Enum
 from pathlib import Path
 
 from automata.atomic import atomic_path
+from automata.jsonfile import DECODER, DuplicateKeyError
 
 Trace = list[str]
 RESERVED = ("<init>", "<stop>")
 
 
-class _DuplicateKey(ValueError):
-    pass
-
-
-def _no_duplicate_keys(pairs: list[tuple[str, object]]) -> dict:
-    """A JSON object's pairs as a dict; a key given twice is an error (``json`` keeps the last)."""
-    d = dict(pairs)
-    if len(d) < len(pairs):
-        twice = next(k for i, (k, _) in enumerate(pairs) if k in dict(pairs[:i]))
-        raise _DuplicateKey(f"the key {twice!r} is given twice")
-    return d
-
-
-_DECODER = json.JSONDecoder(object_pairs_hook=_no_duplicate_keys)
+_DECODER = DECODER  # refuses a key given twice (automata.jsonfile)
 
 
 class TraceFormat(str, Enum):
@@ -251,7 +239,7 @@ def _iter_lines(p: Path, fmt: TraceFormat, fh, pos: list[int]) -> Iterator[tuple
                 tr, end = _DECODER.raw_decode(line)
             except json.JSONDecodeError as e:
                 raise TraceFileError(p, lineno, f"not valid JSON ({e.msg} at column {e.colno})") from None
-            except _DuplicateKey as e:
+            except DuplicateKeyError as e:
                 raise TraceFileError(p, lineno, str(e)) from None
             except ValueError as e:  # e.g. an integer of more than 4300 digits
                 raise TraceFileError(p, lineno, f"not valid JSON ({str(e).split(';')[0]})") from None

@@ -54,6 +54,7 @@ import numpy as np
 import envs
 from automata import TraceFormat, write_traces
 from automata.atomic import DIR_MODE, write_json_atomic
+from automata.jsonfile import loads
 from envs import EnvSpec, LayoutError
 from lfd.rollout import policy_env, run_episode
 
@@ -612,7 +613,7 @@ def load_demos(demos_dir: str | Path, env: str | EnvSpec | None = None) -> Demos
             f"{d}: not a demonstrations directory (no {META}); record one with `lfd demos record`"
         )
     try:
-        meta = json.loads(mp.read_text())
+        meta = loads(mp.read_text(encoding="utf-8"))
         states = [_indices(s, mp, i, "state") for i, s in enumerate(meta.pop("states"))]
         actions = [_indices(a, mp, i, "action") for i, a in enumerate(meta.pop("actions"))]
         rewards = [np.asarray(r, dtype=np.float32) for r in meta.pop("rewards")]

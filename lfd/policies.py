@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import json
 import zipfile
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -36,6 +35,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from automata.atomic import atomic_path, write_json_atomic
+from automata.jsonfile import loads
 from envs import EnvSpec, TabularMDP
 
 MANIFEST_FILE = "manifest.json"
@@ -600,7 +600,7 @@ def read_manifest(path: str | Path) -> tuple[PolicyManifest, Path]:
 
 def _read_json(p: Path):
     try:
-        return json.loads(p.read_text(encoding="utf-8"))
+        return loads(p.read_text(encoding="utf-8"))
     except OSError as e:
         raise PolicyError(f"{p}: cannot read: {e.strerror}") from None
     except (ValueError, RecursionError) as e:  # JSONDecodeError, UnicodeDecodeError, huge integers

@@ -49,6 +49,7 @@ from typing import Any
 import numpy as np
 
 from automata.atomic import write_text_atomic
+from automata.jsonfile import loads
 from automata.pdfa import PDFA, PDFAError
 from envs.tabular import TabularMDP
 from synthesis.product import Objective, ProductMDP, label_map
@@ -352,8 +353,8 @@ class ProductPolicy:
     def load(cls, path: str | Path) -> ProductPolicy:
         p = Path(path)
         try:
-            d = json.loads(p.read_text())
-        except (OSError, json.JSONDecodeError) as e:
+            d = loads(p.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as e:  # JSONDecodeError, UnicodeDecodeError, a key given twice
             raise PDFAError(f"{p}: cannot read a product policy ({e})") from None
         return cls.from_dict(d, source=str(p))
 

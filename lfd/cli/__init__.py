@@ -84,10 +84,9 @@ class LazyGroup(TyperGroup):
                 raise typer.Exit(EXIT_INTERRUPTED) from None
             if not is_bad_input(e):
                 raise
-            from lfd.cli._util import fail
+            from lfd.cli._util import error_text, fail
 
-            # str() of a KeyError is the repr of its message; its message is what to print
-            fail(e.args[0] if isinstance(e, KeyError) and len(e.args) == 1 else str(e))
+            fail(error_text(e))
 
     def list_commands(self, ctx) -> list[str]:
         return [*super().list_commands(ctx), *LAZY_COMMANDS]

@@ -29,6 +29,12 @@ def episodes_at_most(value: int | None) -> int | None:
     return value
 
 
+def error_text(e: BaseException) -> str:
+    """An exception's message for an error line: a ``KeyError``'s own message, not its repr
+    (``str(KeyError("x"))`` is ``"'x'"``); for any other, ``str(e)``."""
+    return str(e.args[0]) if isinstance(e, KeyError) and len(e.args) == 1 else str(e)
+
+
 def fail(msg: str):
     """Print ``error: msg`` on stderr as one line and exit with code 2 (no traceback)."""
     typer.secho(f"error: {' '.join(str(msg).split())}", err=True, fg=typer.colors.RED)
@@ -101,7 +107,7 @@ def spec_or_fail(env: str):
     try:
         return envs.EnvSpec.resolve(env)
     except (KeyError, envs.LayoutError, envs.ModelError) as e:
-        fail(str(e).strip("'\""))
+        fail(error_text(e))
 
 
 def mdp_or_fail(env: str):
@@ -111,7 +117,7 @@ def mdp_or_fail(env: str):
     try:
         return spec_or_fail(env).mdp()
     except (envs.LayoutError, envs.ModelError) as e:
-        fail(str(e).strip("'\""))
+        fail(error_text(e))
 
 
 def loaded_or_fail(path: str):
@@ -122,7 +128,7 @@ def loaded_or_fail(path: str):
     try:
         return load(path)
     except (PolicyError, envs.LayoutError, KeyError) as e:
-        fail(str(e).strip("'\""))
+        fail(error_text(e))
 
 
 def placed_or_fail(path: str, env: str | None):

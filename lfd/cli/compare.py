@@ -9,7 +9,7 @@ from pathlib import Path
 
 import typer
 
-from lfd.cli._util import check_address, console, episodes_at_most, fail, spec_or_fail, warn
+from lfd.cli._util import check_address, console, episodes_at_most, error_text, fail, spec_or_fail, warn
 from lfd.cli.progress import progress_bar, stage_line
 
 
@@ -88,7 +88,7 @@ def compare_config(
         if episodes is not None:
             cfg = dataclasses.replace(cfg, eval_episodes=episodes)
     except KeyError as e:
-        fail(str(e).strip("'\""))
+        fail(error_text(e))
     except (ValueError, TypeError) as e:
         fail(f"the comparison's settings: {e}")
     # a bad setting fails here, before anything runs: of every method that runs, and of every

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import typer
 
-from lfd.cli._util import check_counts, episodes_at_most, fail, spec_or_fail, warn
+from lfd.cli._util import check_counts, episodes_at_most, error_text, fail, spec_or_fail, warn
 from lfd.cli.progress import TrainRun, train_and_report
 
 
@@ -104,7 +104,7 @@ def _run(
     try:
         demos = load_demos(demos_dir, env=spec_or_fail(env) if env else None)
     except DemosError as e:
-        fail(str(e).strip("'\""))
+        fail(error_text(e))
     spec = demos.env
     if spec.mdp().optimal_value == 0.0:
         warn(f"{spec.name}: the goal cannot be reached within {spec.max_steps} steps (optimal value 0)")

@@ -125,7 +125,8 @@ def eval_row(
                 # a product policy's predicted value (its objective at the start); None for others
                 "predicted_value": getattr(placed.policy, "value", None),
             }
-        write_json_atomic(cache, hit)
+        if hit["status"] == OK:  # a policy that could not be placed is tried again next time (cheap):
+            write_json_atomic(cache, hit)  # its file may have been repaired since
     row = {k: hit.get(k) for k in EVAL_FIELDS}
     wall = res.wall_time_s + (hit.get("replan_seconds", 0.0) if hit.get("replanned") else 0.0)
     return {

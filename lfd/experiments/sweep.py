@@ -93,6 +93,11 @@ class SweepSpec:
     setting_names: tuple[str, ...] = field(default=())
 
 
+def _text(e: BaseException) -> str:
+    """A ``KeyError``'s own message (its ``str`` is the repr), or ``str(e)``."""
+    return str(e.args[0]) if isinstance(e, KeyError) and len(e.args) == 1 else str(e)
+
+
 def _fail(source: str, key: str, reason: str):
     raise SweepSpecError(f"{source}: {key}: {reason}")
 
@@ -185,7 +190,7 @@ def parse_spec(raw: Any, source: str = "<spec>") -> SweepSpec:
             try:
                 EnvSpec.resolve(e)
             except (LayoutError, KeyError) as err:
-                _fail(source, f"{key}[{i}]", str(err).strip("'\""))
+                _fail(source, f"{key}[{i}]", _text(err))
     common = raw.get("settings") or {}
     if not isinstance(common, dict):
         _fail(source, "settings", "a mapping of setting: value")
@@ -203,7 +208,7 @@ def parse_spec(raw: Any, source: str = "<spec>") -> SweepSpec:
         try:
             entry = learners.get(str(m["method"]))
         except KeyError as e:
-            _fail(source, f"{where}.method", str(e).strip("'\""))
+            _fail(source, f"{where}.method", _text(e))
         grid = m.get("grid") or {}
         if not isinstance(grid, dict) or not all(isinstance(v, list) and v for v in grid.values()):
             _fail(source, f"{where}.grid", "a mapping of field: [values]")
@@ -279,7 +284,7 @@ def run_cell(args: tuple[Cell, SweepSpec, str], report: Callable | None = None) 
     """Train and evaluate one cell into ``OUT/cells/<key>/`` (cached); its tidy rows."""
     from envs import EnvSpec
     from lfd import learners
-    from lfd.demos import load_demos, record_demos, save_demos
+    from lfd.demos import DemosError, load_demos, record_demos, save_demos
     from lfd.exact import exact
     from lfd.policies import PolicyError, oracle_policy
 
@@ -293,10 +298,15 @@ def run_cell(args: tuple[Cell, SweepSpec, str], report: Callable | None = None) 
     demos = None
     if learner.uses_demos:
         dd = d / "demos"  # per cell: cells run in parallel, and recording them takes a second
-        if not (dd / "meta.json").exists():
+        try:
+            demos = load_demos(dd) if (dd / "meta.json").exists() else None
+        except DemosError as e:  # a cache of the sweep's own: recorded again
+            log.warning("%s; recording the cell's demonstrations again", e)
+            demos = None
+        if demos is None:
             mdp = EnvSpec.resolve(cell.env).mdp()
             save_demos(record_demos(oracle_policy(mdp), cell.env, n=spec.n_demos, seed=cell.seed), dd)
-        demos = load_demos(dd)
+            demos = load_demos(dd)
     t0 = time.perf_counter()
     res = learner.train(
         demos, cell.env, entry.config(**dict(cell.settings)), seed=cell.seed, out=d / "run", eval_episodes=0

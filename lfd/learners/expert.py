@@ -220,6 +220,12 @@ class PPOExpert(Learner):
                     "remove it to resume from an earlier one, or pass --no-resume"
                 ) from None
             log.info("resuming from %s at %d steps", ck[0], ck[1])
+            if ck[1] > cfg.total_timesteps:
+                log.warning(
+                    "%s holds a checkpoint at %d steps, beyond this run's budget of %d: the "
+                    "policy is that checkpoint's (pass --no-resume to train %d steps from scratch)",
+                    ckpt_dir, ck[1], cfg.total_timesteps, cfg.total_timesteps,
+                )  # fmt: skip
         else:
             model = make_ppo(venv, seed, cfg)
         curve: list[dict] = []

@@ -78,6 +78,7 @@ import numpy as np
 from automata import PDFAError
 from automata.atomic import write_json_atomic
 from automata.dfa import DFA, avoid_until_goal, drying_off, ordered_visits
+from automata.jsonfile import loads
 from envs import EnvSpec, LabelMemory, LayoutError, TabularMDP, parse_layout
 from envs.layouts import LABEL_EMPTY, LABEL_GOAL, LABEL_LAVA
 from envs.spec import DEFAULTS, parse_dynamics
@@ -220,9 +221,11 @@ class Task:
         except UnicodeDecodeError as e:
             raise TaskError(f"{p}: not a UTF-8 text file (byte {e.start})") from None
         try:
-            d = json.loads(text)
+            d = loads(text)
         except json.JSONDecodeError as e:
             raise TaskError(f"{p}: line {e.lineno}, column {e.colno}: not JSON ({e.msg})") from None
+        except ValueError as e:  # a key given twice, an integer of more than 4300 digits
+            raise TaskError(f"{p}: {e}") from None
         return cls.from_dict(d, source=str(p), base=p.parent)
 
 

@@ -575,3 +575,25 @@ def test_overwrite_removes_only_the_run_s_own_files(work, tmp_path):
         one_error_line(
             run("imitate", "synthesis-reach", work / "demos", "--out", out), "run.json: not a run record"
         )
+
+
+def test_json_files_with_a_key_given_twice_are_refused(work, tmp_path):
+    """json keeps the last of two equal keys: a PDFA's second "initial", a policy's second
+    "horizon", a demonstrations folder's second "labels" were read silently."""
+    import shutil
+
+    spec = (work / "spec.json").read_text()
+    p = tmp_path / "s.json"
+    p.write_text(spec.replace('"initial"', '"initial": 0, "initial"', 1))
+    one_error_line(run("spec", "show", p), "the key 'initial' is given twice")
+    pol = (work / "policy.json").read_text()
+    q = tmp_path / "p.json"
+    q.write_text(pol.replace('"horizon"', '"horizon": 5, "horizon"', 1))
+    one_error_line(run("evaluate", q, "--episodes", "2"), "the key 'horizon' is given twice")
+    d = tmp_path / "demos"
+    shutil.copytree(work / "demos", d)
+    meta = (d / "meta.json").read_text()
+    (d / "meta.json").write_text(meta.replace('"labels"', '"labels": [], "labels"', 1))
+    one_error_line(
+        run("imitate", "synthesis-reach", d, "--out", tmp_path / "o"), "the key 'labels' is given twice"
+    )

@@ -134,6 +134,19 @@ def test_a_damaged_cache_file_is_redone_or_named(tiny_run, tmp_path):
         return [{k: v for k, v in row.items() if "time" not in k and "seconds" not in k} for row in rows]
 
     assert numbers(json.loads(r.stdout)["transfer"]) == numbers(first["transfer"])
+    # a policy that cannot be loaded: its row says so, and is not cached, so a repaired file counts
+    zipf = next(iter(c.glob("cache/*/seed0/bc-*/policy.zip")))
+    good = zipf.read_bytes()
+    zipf.write_bytes(good[:200])
+    for e in c.glob("cache/*/seed0/bc-*/eval/*.json"):
+        e.unlink()
+    r = CliRunner().invoke(app, ["compare", "--tiny", "--seeds", "2", "--out", str(c), "--json"])
+    assert r.exit_code == 0, r.output
+    bc0 = [t for t in json.loads(r.stdout)["transfer"] if t["method"] == "bc" and t["seed"] == 0]
+    assert bc0 and all("cannot load the policy" in t["status"] for t in bc0), bc0
+    zipf.write_bytes(good)
+    r = CliRunner().invoke(app, ["compare", "--tiny", "--seeds", "2", "--out", str(c), "--json"])
+    assert numbers(json.loads(r.stdout)["transfer"]) == numbers(first["transfer"])
     metrics = next(iter(c.glob("cache/*/seed0/bc-*/metrics.json")))
     metrics.write_text("{junk")
     r = CliRunner().invoke(app, ["compare", "--tiny", "--seeds", "2", "--out", str(c)])

@@ -102,3 +102,14 @@ def test_an_interrupted_run_s_checkpoints_go_with_overwrite(tmp_path, monkeypatc
 
     lfd.train("expert", None, ENV, seed=1, out=out, eval_episodes=0, overwrite=True, total_timesteps=2048)
     assert not (out / "checkpoints" / "ppo_30720_steps.zip").exists()
+
+
+def test_resuming_from_a_checkpoint_beyond_the_budget_warns(tmp_path, caplog):
+    """A checkpoint at 2,048 steps and a budget of 1,024: the policy is the checkpoint's, which
+    the run used to report as its own without a word."""
+    out = tmp_path / "e"
+    train_expert(ENV, out, timesteps=2048, checkpoint_every=2048, eval_episodes=0)
+    with caplog.at_level("WARNING", logger="lfd.learners.expert"):
+        m = train_expert(ENV, out, timesteps=1024, checkpoint_every=2048, eval_episodes=0)
+    assert m.env_interactions == 2048
+    assert "a checkpoint at 2048 steps, beyond this run's budget of 1024" in caplog.text

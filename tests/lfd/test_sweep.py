@@ -137,8 +137,16 @@ def test_a_cell_whose_rows_file_is_not_its_own_runs_again(tmp_path):
     cells[0].write_text("{junk")
     cells[1].write_text("[]")
     cells[2].write_text(cells[3].read_text())
+    # a cell's recorded demonstrations, junk: recorded again (they were a failed cell, exit 1)
+    meta = next(iter((tmp_path / "out" / "cells").glob("*/demos/meta.json")))
+    meta.write_text("{junk")
+    (meta.parent.parent / "rows.json").unlink()
     again = run_sweep(spec, tmp_path / "out", workers=1)
-    assert again.cached == 1 and not again.failures and numbers(again.rows) == numbers(first.rows)
+    assert (
+        again.cached == (0 if meta.parent.parent == cells[3].parent else 1)
+        and not again.failures
+        and numbers(again.rows) == numbers(first.rows)
+    )
     curve = next(iter((tmp_path / "out" / "cells").glob("*/run/learning_curve.json")))
     curve.write_text("{junk")
     r = runner.invoke(app, ["sweep", "report", str(tmp_path / "out")])

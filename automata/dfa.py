@@ -47,7 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from automata.atomic import write_text_atomic
-from automata.jsonfile import loads
+from automata.jsonfile import DuplicateKeyError, loads
 from automata.pdfa import PDFA, PDFAError, read_json
 
 FORMAT_NAME, FORMAT_VERSION = "lfd-dfa", 1
@@ -307,7 +307,9 @@ def _read_json(path: str | Path):
         return loads(p.read_text(encoding="utf-8"))
     except OSError as e:
         raise PDFAError(f"{p}: cannot read: {e.strerror}") from None
-    except (ValueError, RecursionError) as e:  # JSONDecodeError, UnicodeDecodeError, a key twice
+    except DuplicateKeyError as e:
+        raise PDFAError(f"{p}: not a DFA file ({e})") from None
+    except (ValueError, RecursionError) as e:  # JSONDecodeError, UnicodeDecodeError, huge integers
         raise PDFAError(f"{p}: not a DFA file (not JSON: {e})") from None
 
 

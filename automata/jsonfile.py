@@ -1,9 +1,10 @@
 """JSON as the workbench reads it: a key given twice in one object is an error.
 
 Python's ``json`` keeps the last of the two, silently: ``{"accepted": true, "accepted": false}``
-reads as a rejected trace, a PDFA file with two ``"initial"`` keys as its second. Every file
-format of the project (trace files, PDFA and DFA files, policies, demonstrations' ``meta.json``)
-is read through :func:`loads`.
+reads as a rejected trace, a PDFA file with two ``"initial"`` keys as its second. Trace files,
+PDFA, DFA and task files, policies and demonstrations' ``meta.json`` are read through
+:func:`loads`. (The learned models of ``envs``, which imports no other package, and the caches
+of runs are read with plain ``json``.)
 """
 
 from __future__ import annotations

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from automata.atomic import atomic_path, write_text_atomic
-from automata.jsonfile import loads
+from automata.jsonfile import DuplicateKeyError, loads
 
 FORMAT_NAME = "lfd-pdfa"
 FORMAT_VERSION = 1
@@ -48,6 +48,8 @@ def read_json(p: Path, what: str):
         return loads(p.read_text(encoding="utf-8"))
     except OSError as e:
         raise PDFAError(f"{p}: cannot read: {e.strerror}") from None
+    except DuplicateKeyError as e:
+        raise PDFAError(f"{p}: {what} ({e})") from None
     except (ValueError, RecursionError) as e:  # JSONDecodeError, UnicodeDecodeError, huge integers
         raise PDFAError(f"{p}: {what} (not JSON: {e})") from None
 

@@ -41,7 +41,6 @@ synthesis learners), so that an imitation learner never imitates a recorded fail
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import shutil
 import tempfile
@@ -627,7 +626,7 @@ def load_demos(demos_dir: str | Path, env: str | EnvSpec | None = None) -> Demos
         raise
     except LayoutError as e:
         raise DemosError(str(e)) from None
-    except (OSError, json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError, ValueError) as e:
+    except (OSError, KeyError, TypeError, ValueError, RecursionError) as e:  # JSONDecodeError: a ValueError
         raise DemosError(f"{mp}: corrupt ({type(e).__name__}: {e})") from None
     if not states:
         raise DemosError(f"{d}: holds no demonstrations")

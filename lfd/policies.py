@@ -35,7 +35,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from automata.atomic import atomic_path, write_json_atomic
-from automata.jsonfile import loads
+from automata.jsonfile import DuplicateKeyError, loads
 from envs import EnvSpec, TabularMDP
 
 MANIFEST_FILE = "manifest.json"
@@ -603,6 +603,8 @@ def _read_json(p: Path):
         return loads(p.read_text(encoding="utf-8"))
     except OSError as e:
         raise PolicyError(f"{p}: cannot read: {e.strerror}") from None
+    except DuplicateKeyError as e:
+        raise PolicyError(f"{p}: not a policy file ({e})") from None
     except (ValueError, RecursionError) as e:  # JSONDecodeError, UnicodeDecodeError, huge integers
         raise PolicyError(f"{p}: not a policy file (not JSON: {e})") from None
 

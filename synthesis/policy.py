@@ -354,7 +354,7 @@ class ProductPolicy:
         p = Path(path)
         try:
             d = loads(p.read_text(encoding="utf-8"))
-        except (OSError, ValueError) as e:  # JSONDecodeError, UnicodeDecodeError, a key given twice
+        except (OSError, ValueError, RecursionError) as e:  # JSONDecodeError, UnicodeDecodeError, a key twice
             raise PDFAError(f"{p}: cannot read a product policy ({e})") from None
         return cls.from_dict(d, source=str(p))
 

@@ -25,7 +25,7 @@ from lfd.evaluation import evaluate
 from lfd.experiments.layout import RunLayout
 from lfd.experiments.report import EVAL_FIELDS, OK
 from lfd.learners.base import METRICS_FILE, TrainResult
-from lfd.policies import PolicyError
+from lfd.policies import PolicyError, policy_for_env
 
 log = logging.getLogger(__name__)
 
@@ -54,7 +54,7 @@ def read_cache(path: Path, valid: Callable[[Any], bool] = lambda d: True) -> Any
         d = json.loads(path.read_text(encoding="utf-8"))
         if valid(d):
             return d
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+    except (OSError, ValueError, RecursionError):  # JSONDecodeError and UnicodeDecodeError too
         pass
     log.warning("%s: not a result this comparison wrote; doing it again", path)
     return None
@@ -94,13 +94,25 @@ def eval_row(
     method's label-trace distribution and the demonstrator's (``reference()``, sampled through
     the model, :data:`FIDELITY_SAMPLES` traces each)."""
     cache = layout.evaluation(train_env, seed, method, eval_env)
-    hit = read_cache(cache, lambda d: isinstance(d, dict) and isinstance(d.get("status"), str))
+    hit = read_cache(
+        cache,
+        lambda d: (
+            isinstance(d, dict)
+            and isinstance(d.get("status"), str)
+            and (d["status"] != OK or set(EVAL_FIELDS) <= set(d))
+        ),
+    )
     if hit is None:
         t0 = time.perf_counter()
+        unloadable = False  # the policy's files cannot be read: not cached (they may be repaired)
         try:
-            placed = (
-                learners.get(method).learner().policy_for(layout.method(train_env, seed, method), eval_env)
-            )
+            learner = learners.get(method).learner()
+            try:
+                loaded = learner.load(layout.method(train_env, seed, method))
+            except PolicyError:
+                unloadable = True
+                raise
+            placed = policy_for_env(loaded, eval_env)
         except PolicyError as e:
             reason = str(e).split(": ", 1)[-1]
             hit = {"status": reason, "optimal_value": EnvSpec.resolve(eval_env).mdp().optimal_value}
@@ -125,8 +137,8 @@ def eval_row(
                 # a product policy's predicted value (its objective at the start); None for others
                 "predicted_value": getattr(placed.policy, "value", None),
             }
-        if hit["status"] == OK:  # a policy that could not be placed is tried again next time (cheap):
-            write_json_atomic(cache, hit)  # its file may have been repaired since
+        if not unloadable:
+            write_json_atomic(cache, hit)
     row = {k: hit.get(k) for k in EVAL_FIELDS}
     wall = res.wall_time_s + (hit.get("replan_seconds", 0.0) if hit.get("replanned") else 0.0)
     return {

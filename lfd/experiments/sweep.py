@@ -352,7 +352,7 @@ def _cached_rows(p: Path, key: str, warn: bool = True) -> list[dict] | None:
                 isinstance(r, dict) and r.get("cell") == key and "metric" in r and "value" in r for r in rows
             )
         )
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+    except (OSError, ValueError, RecursionError):  # JSONDecodeError and UnicodeDecodeError too
         ok = False
     if not ok:
         if warn:
@@ -513,8 +513,11 @@ def plot_curves(out: str | Path, optimal: dict[str, float] | None = None) -> lis
         )
         try:
             curve = json.loads(curve_file.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-            raise SweepSpecError(f"{curve_file}: not a learning curve ({type(e).__name__}: {e})") from None
+        except (OSError, ValueError, RecursionError) as e:
+            log.warning(
+                "%s: not a learning curve (%s: %s); left out of the plot", curve_file, type(e).__name__, e
+            )
+            continue
         if (
             not isinstance(curve, list)
             or not curve

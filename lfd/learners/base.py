@@ -125,17 +125,18 @@ class TrainResult:
         from automata.atomic import OutputError
 
         p = Path(out) / METRICS_FILE
+        core = {"method", "env_id", "env", "seed", "demonstrations", "env_interactions", "wall_time_s"}
+        why = None
         try:
             d = json.loads(p.read_text(encoding="utf-8"))
-            if not isinstance(d, dict) or not {"method", "env", "seed"} <= set(d):
-                raise ValueError("not a training result")
-        except (OSError, ValueError) as e:  # JSONDecodeError and UnicodeDecodeError are ValueErrors
-            raise OutputError(
-                f"{p}: not a training result ({type(e).__name__}: {e}); remove {Path(out)} to train it again"
-            ) from None
+            if not isinstance(d, dict) or not core - {"env_id"} <= set(d):
+                why = "a field is missing"
+        except (OSError, ValueError, RecursionError) as e:  # JSONDecodeError, UnicodeDecodeError too
+            why = f"{type(e).__name__}: {e}"
+        if why is not None:
+            raise OutputError(f"{p}: not a training result ({why}); remove {Path(out)} to train it again")
         ev_fields = {f.name for f in dataclasses.fields(EvalResult)}
         ev = EvalResult(**{k: d[k] for k in ev_fields}) if ev_fields <= set(d) else None
-        core = {"method", "env_id", "env", "seed", "demonstrations", "env_interactions", "wall_time_s"}
         info = {k: v for k, v in d.items() if k not in core | ev_fields}
         return cls(
             d["method"],
@@ -163,7 +164,7 @@ def _read_run_file(p: Path) -> dict | None:
         d = json.loads(p.read_text(encoding="utf-8")) if p.is_file() else None
         if p.is_file() and not (isinstance(d, dict) and isinstance(d.get("outputs", []), list)):
             why = "not a run record"
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+    except (OSError, ValueError, RecursionError) as e:  # JSONDecodeError, UnicodeDecodeError too
         why = f"not a run record ({type(e).__name__}: {' '.join(str(e).split())})"
     if not p.is_file():
         why = "is not a file"
@@ -420,7 +421,10 @@ class Learner(ABC):
         except BaseException:
             # An interrupted (or failed) run's checkpoints are its outputs too: a later --overwrite
             # removes them, so that no other run resumes from them.
-            _record_outputs(out, before)
+            try:
+                _record_outputs(out, before)
+            except Exception:  # a full disk, say: the interrupt (or the error) is what to report
+                log.debug("could not record the outputs of the stopped run in %s", out, exc_info=True)
             raise
         wall = time.perf_counter() - t0
         ev = (

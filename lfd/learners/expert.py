@@ -217,13 +217,13 @@ class PPOExpert(Learner):
             except Exception as e:  # zipfile's, torch's, SB3's own: a file written by something else
                 raise OutputError(
                     f"{ck[0]}: not a readable checkpoint ({type(e).__name__}: {' '.join(str(e).split())[:200]}); "
-                    "remove it to resume from an earlier one, or pass --no-resume"
+                    "remove it, and the run resumes from an earlier one (if there is none, from scratch)"
                 ) from None
             log.info("resuming from %s at %d steps", ck[0], ck[1])
             if ck[1] > cfg.total_timesteps:
                 log.warning(
                     "%s holds a checkpoint at %d steps, beyond this run's budget of %d: the "
-                    "policy is that checkpoint's (pass --no-resume to train %d steps from scratch)",
+                    "policy is that checkpoint's (--no-resume trains %d steps from scratch)",
                     ckpt_dir, ck[1], cfg.total_timesteps, cfg.total_timesteps,
                 )  # fmt: skip
         else:
@@ -236,7 +236,7 @@ class PPOExpert(Learner):
             except (OSError, ValueError, TypeError, KeyError) as e:
                 raise OutputError(
                     f"{curve_path}: not this run's learning curve ({type(e).__name__}: {e}); remove it "
-                    "(the resumed run then logs its curve from the checkpoint on), or pass --no-resume"
+                    "(the resumed run then logs its curve from the checkpoint on)"
                 ) from None
         every = config.curve_every
 

@@ -224,8 +224,8 @@ class Task:
             d = loads(text)
         except json.JSONDecodeError as e:
             raise TaskError(f"{p}: line {e.lineno}, column {e.colno}: not JSON ({e.msg})") from None
-        except ValueError as e:  # a key given twice, an integer of more than 4300 digits
-            raise TaskError(f"{p}: {e}") from None
+        except (ValueError, RecursionError) as e:  # a key given twice, a huge integer, deep nesting
+            raise TaskError(f"{p}: {e or type(e).__name__}") from None
         return cls.from_dict(d, source=str(p), base=p.parent)
 
 

@@ -146,6 +146,7 @@ def test_a_damaged_cache_file_is_redone_or_named(tiny_run, tmp_path):
     assert bc0 and all("cannot load the policy" in t["status"] for t in bc0), bc0
     zipf.write_bytes(good)
     r = CliRunner().invoke(app, ["compare", "--tiny", "--seeds", "2", "--out", str(c), "--json"])
+    assert r.exit_code == 0, r.output
     assert numbers(json.loads(r.stdout)["transfer"]) == numbers(first["transfer"])
     metrics = next(iter(c.glob("cache/*/seed0/bc-*/metrics.json")))
     metrics.write_text("{junk")

@@ -66,7 +66,7 @@ def test_a_corrupt_file_to_resume_from_is_one_error_naming_it(tmp_path):
     ck = out / "checkpoints" / "ppo_2048_steps.zip"
     good = ck.read_bytes()
     ck.write_bytes(good[:1000])
-    with pytest.raises(OutputError, match=r"ppo_2048_steps\.zip: not a readable checkpoint .*--no-resume"):
+    with pytest.raises(OutputError, match=r"ppo_2048_steps\.zip: not a readable checkpoint .*remove it"):
         train_expert(ENV, out, timesteps=4096, checkpoint_every=2048, eval_episodes=0)
     ck.write_bytes(good)
     (out / "curve.json").write_text("{junk")

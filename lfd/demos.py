@@ -636,11 +636,12 @@ def load_demos(demos_dir: str | Path, env: str | EnvSpec | None = None) -> Demos
         raise DemosError(f"{mp}: its env is not one of its layouts")
     if not layouts and layout_of:
         raise DemosError(f"{mp}: layout_of without layouts")
-    shapes = [(sp.mdp().n_states, sp.mdp().n_actions, sp.name, sp.mdp()) for sp in layouts or (rec,)]
+    models = [(sp.name, sp.mdp()) for sp in layouts or (rec,)]
     if not len(states) == len(actions) == len(rewards) == len(labels):
         raise DemosError(f"{mp}: states, actions, rewards and labels list different numbers of trajectories")
     for i, (s, a, lab) in enumerate(zip(states, actions, labels)):
-        S, A, name, mdp = shapes[layout_of[i] if layouts else 0]
+        name, mdp = models[layout_of[i] if layouts else 0]
+        S, A = mdp.n_states, mdp.n_actions
         if s.ndim != 1 or a.ndim != 1 or len(s) != len(a) + 1 or len(lab) != len(s):
             raise DemosError(f"{mp}: trajectory {i} has inconsistent lengths")
         if len(s) and (s.min() < 0 or s.max() >= S):

@@ -13,6 +13,8 @@ import typer
 import typer.main
 from typer.core import TyperGroup
 
+from lfd.errors import error_text, is_bad_input
+
 # Sub-commands by name: "module:attribute", a ``typer.Typer`` (a group) or a command function.
 # They are imported when used, so that ``lfd spec learn`` does not pay for
 # building (or importing) every other command.
@@ -34,14 +36,7 @@ LAZY_COMMANDS = {
 }
 
 
-PACKAGES = ("envs", "automata", "synthesis", "lfd")
 EXIT_BAD_INPUT, EXIT_INTERRUPTED = 2, 130
-
-
-def is_bad_input(exc: BaseException) -> bool:
-    """The exceptions the project defines (``LayoutError``, ``PDFAError``, ``OutputError``, ...)
-    all mean bad input: a file, an option or an artifact that cannot be used, and why."""
-    return any(c.__module__.split(".")[0] in PACKAGES for c in type(exc).__mro__ if issubclass(c, Exception))
 
 
 def interrupted(exc: BaseException) -> bool:
@@ -84,7 +79,7 @@ class LazyGroup(TyperGroup):
                 raise typer.Exit(EXIT_INTERRUPTED) from None
             if not is_bad_input(e):
                 raise
-            from lfd.cli._util import error_text, fail
+            from lfd.cli._util import fail
 
             fail(error_text(e))
 

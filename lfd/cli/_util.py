@@ -11,6 +11,8 @@ from collections.abc import Iterator
 
 import typer
 
+from lfd.errors import error_text
+
 #: The most Monte Carlo episodes an ``--episodes`` option takes (about an hour of MiniGrid
 #: episodes here; the exact evaluation through the model needs none).
 MAX_EPISODES = 10_000_000
@@ -27,12 +29,6 @@ def episodes_at_most(value: int | None) -> int | None:
     if value is not None and value > MAX_EPISODES:
         fail(f"--episodes must be at most {MAX_EPISODES:,}, got {value}")
     return value
-
-
-def error_text(e: BaseException) -> str:
-    """An exception's message for an error line: a ``KeyError``'s own message, not its repr
-    (``str(KeyError("x"))`` is ``"'x'"``); for any other, ``str(e)``."""
-    return str(e.args[0]) if isinstance(e, KeyError) and len(e.args) == 1 else str(e)
 
 
 def fail(msg: str):

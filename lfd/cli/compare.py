@@ -9,8 +9,9 @@ from pathlib import Path
 
 import typer
 
-from lfd.cli._util import check_address, console, episodes_at_most, error_text, fail, spec_or_fail, warn
+from lfd.cli._util import check_address, console, episodes_at_most, fail, spec_or_fail, warn
 from lfd.cli.progress import progress_bar, stage_line
+from lfd.errors import error_text
 
 
 def _parse_value(raw: str):

@@ -13,8 +13,9 @@ from pathlib import Path
 
 import typer
 
-from lfd.cli._util import check_counts, episodes_at_most, error_text, fail, spec_or_fail, warn
+from lfd.cli._util import check_counts, episodes_at_most, fail, spec_or_fail, warn
 from lfd.cli.progress import TrainRun, train_and_report
+from lfd.errors import error_text
 
 
 def _tuple_of_ints(value):

@@ -26,6 +26,8 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from dataclasses import dataclass
 from typing import Any
 
+from lfd.errors import is_bad_input
+
 log = logging.getLogger(__name__)
 
 
@@ -48,12 +50,7 @@ def _guard(fn, cell, report) -> Outcome:
     try:
         return Outcome(fn(cell, report))
     except Exception as e:
-        ours = any(
-            c.__module__.split(".")[0] in ("envs", "automata", "synthesis", "lfd")
-            for c in type(e).__mro__
-            if issubclass(c, Exception)
-        )
-        return Outcome(None, f"{type(e).__name__}: {e}", traceback.format_exc(), ours)
+        return Outcome(None, f"{type(e).__name__}: {e}", traceback.format_exc(), is_bad_input(e))
 
 
 _EVENTS = None

@@ -21,12 +21,37 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from envs import EnvSpec
+
+log = logging.getLogger(__name__)
+
+
+def read_cache(
+    path: Path,
+    valid: Callable[[Any], bool] = lambda d: True,
+    redo: str | None = "not a result this comparison wrote; doing it again",
+) -> Any:
+    """A cached result (JSON), or None when there is none or it is not one that this code wrote
+    (junk, or ``valid(d)`` false): the step is then done again, with the warning ``redo`` (None:
+    no warning)."""
+    if not path.exists():
+        return None
+    try:
+        d = json.loads(path.read_text(encoding="utf-8"))
+        if valid(d):
+            return d
+    except (OSError, ValueError, RecursionError):  # JSONDecodeError and UnicodeDecodeError too
+        pass
+    if redo is not None:
+        log.warning("%s: %s", path, redo)
+    return None
 
 
 def short_hash(obj: Any) -> str:

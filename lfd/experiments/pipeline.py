@@ -9,8 +9,6 @@ Every step is cached in the folders of :class:`~lfd.experiments.layout.RunLayout
 
 from __future__ import annotations
 
-import json
-import logging
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -22,12 +20,10 @@ from envs import EnvSpec
 from lfd import learners
 from lfd.demos import load_demos, record_demos, record_failures, save_demos
 from lfd.evaluation import evaluate
-from lfd.experiments.layout import RunLayout
+from lfd.experiments.layout import RunLayout, read_cache
 from lfd.experiments.report import EVAL_FIELDS, OK
 from lfd.learners.base import METRICS_FILE, TrainResult
 from lfd.policies import PolicyError, policy_for_env
-
-log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -43,21 +39,6 @@ class Stage:
 
 Report = Callable[[Stage], None]
 FINISHED = "finished"
-
-
-def read_cache(path: Path, valid: Callable[[Any], bool] = lambda d: True) -> Any:
-    """A cached result (JSON), or None when there is none or it is not one that this code wrote
-    (junk, or ``valid(d)`` false): the step is then done again, with a warning."""
-    if not path.exists():
-        return None
-    try:
-        d = json.loads(path.read_text(encoding="utf-8"))
-        if valid(d):
-            return d
-    except (OSError, ValueError, RecursionError):  # JSONDecodeError and UnicodeDecodeError too
-        pass
-    log.warning("%s: not a result this comparison wrote; doing it again", path)
-    return None
 
 
 def train_cell(layout: RunLayout, method: str, train_env: str, seed: int, demos) -> TrainResult:

@@ -9,8 +9,7 @@ from automata.atomic import write_json_atomic
 from envs import EnvSpec
 from lfd import learners
 from lfd.demos import load_demos
-from lfd.experiments.layout import RunLayout, short_hash
-from lfd.experiments.pipeline import read_cache
+from lfd.experiments.layout import RunLayout, read_cache, short_hash
 
 
 def demo_size_study(train_env: str, seed: int, layout: RunLayout) -> list[dict]:

@@ -43,8 +43,9 @@ from typing import Any
 import tomllib
 
 from automata.atomic import write_csv_atomic, write_json_atomic, write_text_atomic
+from lfd.errors import error_text
 from lfd.experiments.executor import Outcome, execute
-from lfd.experiments.layout import short_hash
+from lfd.experiments.layout import read_cache, short_hash
 
 METRICS = (
     "exact_value",
@@ -91,11 +92,6 @@ class SweepSpec:
     threshold: float = 0.99
     source: str = "<spec>"
     setting_names: tuple[str, ...] = field(default=())
-
-
-def _text(e: BaseException) -> str:
-    """A ``KeyError``'s own message (its ``str`` is the repr), or ``str(e)``."""
-    return str(e.args[0]) if isinstance(e, KeyError) and len(e.args) == 1 else str(e)
 
 
 def _fail(source: str, key: str, reason: str):
@@ -190,7 +186,7 @@ def parse_spec(raw: Any, source: str = "<spec>") -> SweepSpec:
             try:
                 EnvSpec.resolve(e)
             except (LayoutError, KeyError) as err:
-                _fail(source, f"{key}[{i}]", _text(err))
+                _fail(source, f"{key}[{i}]", error_text(err))
     common = raw.get("settings") or {}
     if not isinstance(common, dict):
         _fail(source, "settings", "a mapping of setting: value")
@@ -208,7 +204,7 @@ def parse_spec(raw: Any, source: str = "<spec>") -> SweepSpec:
         try:
             entry = learners.get(str(m["method"]))
         except KeyError as e:
-            _fail(source, f"{where}.method", _text(e))
+            _fail(source, f"{where}.method", error_text(e))
         grid = m.get("grid") or {}
         if not isinstance(grid, dict) or not all(isinstance(v, list) and v for v in grid.values()):
             _fail(source, f"{where}.grid", "a mapping of field: [values]")
@@ -343,22 +339,17 @@ def run_cell(args: tuple[Cell, SweepSpec, str], report: Callable | None = None) 
 def _cached_rows(p: Path, key: str, warn: bool = True) -> list[dict] | None:
     """A finished cell's rows, or None (the cell is run again, with a warning) when ``p`` is not
     what :func:`run_cell` wrote for the cell ``key``: junk, an empty list, another cell's rows."""
-    try:
-        rows = json.loads(p.read_text(encoding="utf-8"))
-        ok = (
+
+    def valid(rows) -> bool:
+        return (
             isinstance(rows, list)
-            and rows
+            and bool(rows)
             and all(
                 isinstance(r, dict) and r.get("cell") == key and "metric" in r and "value" in r for r in rows
             )
         )
-    except (OSError, ValueError, RecursionError):  # JSONDecodeError and UnicodeDecodeError too
-        ok = False
-    if not ok:
-        if warn:
-            log.warning("%s: not this cell's rows; running the cell again", p)
-        return None
-    return rows
+
+    return read_cache(p, valid, "not this cell's rows; running the cell again" if warn else None)
 
 
 # --- the sweep ---------------------------------------------------------------------------

@@ -159,18 +159,36 @@ def _read_run_file(p: Path) -> dict | None:
 
     if not p.exists():
         return None
-    why = None
-    try:
-        d = json.loads(p.read_text(encoding="utf-8")) if p.is_file() else None
-        if p.is_file() and not (isinstance(d, dict) and isinstance(d.get("outputs", []), list)):
-            why = "not a run record"
-    except (OSError, ValueError, RecursionError) as e:  # JSONDecodeError, UnicodeDecodeError too
-        why = f"not a run record ({type(e).__name__}: {' '.join(str(e).split())})"
-    if not p.is_file():
-        why = "is not a file"
+    d, why = None, "is not a file"
+    if p.is_file():
+        try:
+            d = json.loads(p.read_text(encoding="utf-8"))
+            ok = isinstance(d, dict) and isinstance(d.get("outputs", []), list)
+            why = None if ok else "not a run record"
+        except (OSError, ValueError, RecursionError) as e:  # JSONDecodeError, UnicodeDecodeError too
+            why = f"not a run record ({type(e).__name__}: {' '.join(str(e).split())})"
     if why is not None:
         raise OutputError(f"{p}: {why}; not writing into {p.parent} (remove it, or choose another --out)")
     return d
+
+
+def read_to_resume(
+    path: Path,
+    read: Callable[[Path], Any],
+    what: str = "cannot resume from it",
+    way_out: str = "pass --no-resume to start over",
+) -> Any:
+    """``read(path)`` for a file that a resumed run continues from (a checkpoint, a curve); an
+    :class:`~automata.atomic.OutputError` ``"PATH: what (the error); way_out"`` when it is missing
+    or was written by something else (truncated, junk)."""
+    from automata.atomic import OutputError
+
+    try:
+        return read(path)
+    except Exception as e:  # zipfile's, torch's, SB3's, json's, csv's: a file this run did not write
+        raise OutputError(
+            f"{path}: {what} ({type(e).__name__}: {' '.join(str(e).split())[:200]}); {way_out}"
+        ) from None
 
 
 def _record_outputs(out: Path, before: set[str]) -> None:

@@ -44,7 +44,7 @@ import numpy as np
 from automata.atomic import OutputError, atomic_path, write_json_atomic
 from envs import EnvSpec
 from lfd.learners._sb3 import make_ppo, rollout_callback, set_torch_threads
-from lfd.learners.base import Fitted, Learner, Progress, TrainResult, setting, validate_fields
+from lfd.learners.base import Fitted, Learner, Progress, TrainResult, read_to_resume, setting, validate_fields
 from lfd.learners.memory import MemorySB3Policy, memory_manifest
 from lfd.policies import PolicyManifest, SB3Policy, save_policy
 
@@ -212,13 +212,12 @@ class PPOExpert(Learner):
 
         ck = _latest_checkpoint(ckpt_dir) if resume else None
         if ck is not None:
-            try:
-                model = PPO.load(ck[0], env=venv, device="cpu")
-            except Exception as e:  # zipfile's, torch's, SB3's own: a file written by something else
-                raise OutputError(
-                    f"{ck[0]}: not a readable checkpoint ({type(e).__name__}: {' '.join(str(e).split())[:200]}); "
-                    "remove it, and the run resumes from an earlier one (if there is none, from scratch)"
-                ) from None
+            model = read_to_resume(
+                ck[0],
+                lambda p: PPO.load(p, env=venv, device="cpu"),
+                "not a readable checkpoint",
+                "remove it, and the run resumes from an earlier one (if there is none, from scratch)",
+            )
             log.info("resuming from %s at %d steps", ck[0], ck[1])
             if ck[1] > cfg.total_timesteps:
                 log.warning(
@@ -231,13 +230,12 @@ class PPOExpert(Learner):
         curve: list[dict] = []
         curve_path = out / CURVE_FILE
         if ck is not None and curve_path.exists():
-            try:
-                curve = [c for c in json.loads(curve_path.read_text()) if c["timesteps"] <= ck[1]]
-            except (OSError, ValueError, TypeError, KeyError) as e:
-                raise OutputError(
-                    f"{curve_path}: not this run's learning curve ({type(e).__name__}: {e}); remove it "
-                    "(the resumed run then logs its curve from the checkpoint on)"
-                ) from None
+            curve = read_to_resume(
+                curve_path,
+                lambda p: [c for c in json.loads(p.read_text()) if c["timesteps"] <= ck[1]],
+                "not this run's learning curve",
+                "remove it (the resumed run then logs its curve from the checkpoint on)",
+            )
         every = config.curve_every
 
         last_ckpt = model.num_timesteps

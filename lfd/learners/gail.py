@@ -76,7 +76,7 @@ from lfd.learners._obs import (
     view_input_setting,
 )
 from lfd.learners._sb3 import make_ppo, set_torch_threads
-from lfd.learners.base import Fitted, Learner, Progress, setting, validate_fields
+from lfd.learners.base import Fitted, Learner, Progress, read_to_resume, setting, validate_fields
 from lfd.learners.memory import (
     MemorySB3Policy,
     history_memory,
@@ -247,7 +247,7 @@ def train_gail(
         if ok:
             start_round, resumed = rnd, True
     if resumed:
-        gen = _resume_file(out / MODEL_FILE, lambda p: PPO.load(p, env=venv, device="cpu"))
+        gen = read_to_resume(out / MODEL_FILE, lambda p: PPO.load(p, env=venv, device="cpu"))
     else:
         gen = make_ppo(venv, seed, cfg, **net_kwargs(cfg.obs, cfg.view_input, mdp))
     if cfg.bc_init and not resumed:
@@ -263,7 +263,7 @@ def train_gail(
         normalize_input_layer=RunningNorm,
     )
     if resumed:
-        _resume_file(
+        read_to_resume(
             out / REWARD_FILE, lambda p: reward_net.load_state_dict(torch.load(p, weights_only=True))
         )
     logger = imit_logger.configure(str(out / "imitation_log"), format_strs=[])
@@ -283,7 +283,7 @@ def train_gail(
         init_tensorboard=False,
     )
     n_rounds = cfg.total_timesteps // cfg.gen_train_timesteps
-    curve_rows = _resume_file(out / CURVE_FILE, read_curve)[:start_round] if resumed else []
+    curve_rows = read_to_resume(out / CURVE_FILE, read_curve)[:start_round] if resumed else []
     if resumed and (len(curve_rows) < start_round or any(set(CURVE_FIELDS) - set(r) for r in curve_rows)):
         raise OutputError(
             f"{out / CURVE_FILE}: holds {len(curve_rows)} complete rounds (with every column of the "
@@ -390,18 +390,6 @@ def _checkpoint(out: Path, gen, reward_net, rows, cfg, seed, rnd) -> None:
         torch.save(reward_net.state_dict(), tmp)
     write_csv_atomic(out / CURVE_FILE, rows, CURVE_FIELDS)
     write_json_atomic(out / STATE_FILE, {"round": rnd, "seed": seed, "config": _cfg_json(cfg)})
-
-
-def _resume_file(path: Path, read):
-    """``read(path)`` for a file a resumed run continues from; :class:`OutputError` naming it, and
-    the way out, when it is missing or written by something else."""
-    try:
-        return read(path)
-    except Exception as e:  # zipfile's, torch's, SB3's, csv's: a file this run did not write
-        raise OutputError(
-            f"{path}: cannot resume from it ({type(e).__name__}: {' '.join(str(e).split())[:200]}); "
-            "pass --no-resume to start over"
-        ) from None
 
 
 def read_curve(path: Path) -> list[dict]:

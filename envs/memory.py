@@ -29,6 +29,7 @@ exact evaluation.
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
 from typing import Any
@@ -246,6 +247,28 @@ class HistoryConfig:
         return seen_labels(labels) if self.kind is History.seen else last_labels(labels, self.k)
 
 
+def state_indices(values: Any, n: int, bound: int, what: str) -> np.ndarray:
+    """``values`` as ``int64[n]`` with every entry in ``0 .. bound - 1`` (``ValueError`` otherwise):
+    an index array of a saved state (:meth:`MemoryTracker.get_state`, a simulator's)."""
+    if not (isinstance(values, list) and len(values) == n and all(type(v) is int for v in values)):
+        raise ValueError(f"{what}: expected a list of {n} integers")
+    a = np.asarray(values, dtype=np.int64)
+    if n and (a.min() < 0 or a.max() >= bound):
+        raise ValueError(f"{what}: entries must lie in 0..{bound - 1}")
+    return a
+
+
+def state_generator(state: Any) -> np.random.Generator:
+    """A numpy generator in the saved ``bit_generator.state`` (``ValueError`` when it is not a
+    PCG64 state, the bit generator of ``np.random.default_rng``)."""
+    rng = np.random.default_rng()
+    try:
+        rng.bit_generator.state = state
+    except (TypeError, ValueError, KeyError) as e:
+        raise ValueError(f"rng: not a PCG64 state ({e})") from None
+    return rng
+
+
 class MemoryTracker:
     """One memory per copy of a vector env: ``m[n]``; :meth:`reset` and :meth:`step` follow the
     copies' states, :meth:`observe` appends the features to a batch of flat observations and
@@ -280,6 +303,23 @@ class MemoryTracker:
         else:
             m0 = self.starts[self.rng.integers(len(self.starts), size=len(idx))]
             self.m[idx] = self.next[m0, s[idx]]
+
+    def get_state(self) -> dict:
+        """The copies' memories ``m[n]`` and the generator's state, JSON-able (a resumed run)."""
+        return {"m": self.m.tolist(), "rng": self.rng.bit_generator.state}
+
+    def state_setter(self, state: dict) -> Callable[[], None]:
+        """Check :meth:`get_state`'s dict against this tracker (``ValueError`` when it does not
+        fit) and return the function that puts it in place."""
+        if not isinstance(state, dict) or set(state) != {"m", "rng"}:
+            raise ValueError(f"a memory state has the keys m and rng, got {state!r:.80}")
+        m = state_indices(state["m"], len(self.m), self.memory.n_memory, "m")
+        rng = state_generator(state["rng"])
+
+        def put() -> None:
+            self.m, self.rng = m, rng
+
+        return put
 
     def step(self, s2: np.ndarray) -> np.ndarray:
         self.m = self.next[self.m, s2]

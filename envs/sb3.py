@@ -88,6 +88,43 @@ class SB3TabularVecEnv(VecEnv):
         self.sim.seed(seed)
         return [seed] * self.num_envs
 
+    def observe(self) -> np.ndarray:
+        """The observations of the copies' current states (what the last ``reset`` or ``step``
+        returned)."""
+        return self.mem.observe(self.sim.s)
+
+    def get_state(self) -> dict:
+        """Everything the env needs to go on exactly where it is, JSON-able: the simulator's and
+        the memories' states and generators (:meth:`set_state`; a resumed training run)."""
+        tr = self.mem.tracker
+        return {
+            "sim": self.sim.get_state(),
+            "memory": None if tr is None else tr.get_state(),
+            "shared_rng": tr is not None and tr.rng is self.sim.rng,
+            "seed": self._seed,
+        }
+
+    def set_state(self, state: dict) -> None:
+        """Go on from :meth:`get_state`'s dict; ``ValueError`` when it does not fit this env."""
+        keys = {"sim", "memory", "shared_rng", "seed"}
+        if not isinstance(state, dict) or set(state) != keys:
+            raise ValueError(f"an env state has the keys {sorted(keys)}, got {state!r:.80}")
+        tr = self.mem.tracker
+        if (tr is None) != (state["memory"] is None):
+            raise ValueError(
+                "the state is of an env " + ("without" if tr is not None else "with") + " a memory"
+            )
+        if not (state["seed"] is None or type(state["seed"]) is int) or type(state["shared_rng"]) is not bool:
+            raise ValueError("seed: expected an integer or null, shared_rng: a boolean")
+        put_sim = self.sim.state_setter(state["sim"])
+        put_memory = None if tr is None else tr.state_setter(state["memory"])
+        put_sim()  # every part checked: nothing changed before this line
+        if put_memory is not None:
+            put_memory()
+            if state["shared_rng"]:
+                tr.rng = self.sim.rng
+        self._seed = state["seed"]
+
     def close(self) -> None:
         pass
 

@@ -23,13 +23,14 @@ exactly ``H`` steps, like :class:`envs.wrappers.FixedHorizonWrapper`.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 
-from envs.memory import LabelMemory, LabelMemoryError, MemoryTracker
+from envs.memory import LabelMemory, LabelMemoryError, MemoryTracker, state_generator, state_indices
 from envs.observations import ObsConfig, ObsType, observation_space, observation_table
 from envs.tabular import TabularMDP
 
@@ -80,6 +81,26 @@ class TabularSimulator:
 
     def seed(self, seed: int | None) -> None:
         self.rng = np.random.default_rng(seed)
+
+    def get_state(self) -> dict:
+        """Where the copies are, JSON-able: ``s[n]``, ``t[n]`` and the generator's state, what
+        :meth:`state_setter` needs to go on exactly as this simulator would (a resumed run)."""
+        return {"s": self.s.tolist(), "t": self.t.tolist(), "rng": self.rng.bit_generator.state}
+
+    def state_setter(self, state: dict) -> Callable[[], None]:
+        """Check :meth:`get_state`'s dict against this simulator (``ValueError`` when it does not
+        fit) and return the function that puts it in place, so that a caller can check several
+        parts before it changes any."""
+        if not isinstance(state, dict) or set(state) != {"s", "t", "rng"}:
+            raise ValueError(f"a simulator state has the keys rng, s and t, got {state!r:.80}")
+        s = state_indices(state["s"], self.n, self.mdp.n_states, "s")
+        t = state_indices(state["t"], self.n, self.mdp.horizon + 1, "t")
+        rng = state_generator(state["rng"])
+
+        def put() -> None:
+            self.s, self.t, self.rng = s, t, rng
+
+        return put
 
     def sample_starts(self, k: int) -> np.ndarray:
         if self.random_start:

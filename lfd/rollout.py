@@ -144,4 +144,6 @@ def total_variation(a: list[tuple[str, ...]], b: list[tuple[str, ...]]) -> float
 
     ca, cb = Counter(a), Counter(b)
     na, nb = len(a), len(b)
-    return 0.5 * sum(abs(ca[x] / na - cb[x] / nb) for x in set(ca) | set(cb))
+    # In integers, exactly: a float sum in the order of a set of strings would change in its last
+    # digits from one process to the next (Python salts string hashes per process).
+    return 0.5 * sum(abs(ca[x] * nb - cb[x] * na) for x in ca.keys() | cb.keys()) / (na * nb)

@@ -59,3 +59,77 @@ def rollout_callback(record, progress, total: int):
             return True
 
     return _Cb()
+
+
+STATE_VERSION = 1
+
+
+def training_state(model, venv) -> dict:
+    """What a PPO run needs besides its saved zip to go on exactly as it would have, JSON-able:
+    the global generators that SB3 draws from (torch's for the policy's actions, numpy's for the
+    minibatches, Python's), the env's state (``venv``: an :class:`envs.SB3TabularVecEnv`) and which
+    copies just started an episode. Take it at a rollout boundary, after an update (SB3 does not
+    save these: ``PPO.load`` seeds the generators again from the run's seed, and ``force_reset``
+    restarts every episode, so a resumed run used to be another run)."""
+    import base64
+    import random
+
+    import numpy as np
+    import torch
+
+    name, keys, pos, has_gauss, gauss = np.random.get_state()
+    version, internal, pgauss = random.getstate()
+    return {
+        "version": STATE_VERSION,
+        "num_timesteps": int(model.num_timesteps),
+        "torch": base64.b64encode(torch.get_rng_state().numpy().tobytes()).decode("ascii"),
+        "numpy": [name, [int(k) for k in keys], int(pos), int(has_gauss), float(gauss)],
+        "python": [version, list(internal), pgauss],
+        "env": venv.get_state(),
+        "episode_starts": [bool(b) for b in model._last_episode_starts],
+    }
+
+
+def restore_training_state(model, venv, state: dict) -> None:
+    """Put :func:`training_state`'s dict back, after ``PPO.load`` and before ``learn``; a
+    ``ValueError`` when it is not a state of this model's checkpoint (then nothing of the model
+    has changed, though the generators may have)."""
+    import base64
+    import binascii
+    import random
+
+    import numpy as np
+    import torch
+
+    keys = {"version", "num_timesteps", "torch", "numpy", "python", "env", "episode_starts"}
+    if not isinstance(state, dict) or set(state) != keys:
+        raise ValueError(f"a training state has the keys {sorted(keys)}")
+    if state["version"] != STATE_VERSION:
+        raise ValueError(f"version {state['version']!r}, not {STATE_VERSION}")
+    if state["num_timesteps"] != model.num_timesteps:
+        raise ValueError(
+            f"it is the state at {state['num_timesteps']} steps, not at the checkpoint's {model.num_timesteps}"
+        )
+    starts = state["episode_starts"]
+    if not (
+        isinstance(starts, list) and len(starts) == venv.num_envs and all(type(b) is bool for b in starts)
+    ):
+        raise ValueError(f"episode_starts: expected {venv.num_envs} booleans")
+    try:
+        t = torch.frombuffer(bytearray(base64.b64decode(state["torch"], validate=True)), dtype=torch.uint8)
+        name, mt, pos, has_gauss, gauss = state["numpy"]
+        version, internal, pgauss = state["python"]
+        np_state = (name, np.asarray(mt, dtype=np.uint32), pos, has_gauss, gauss)
+        py_state = (version, tuple(internal), pgauss)
+        # Set on copies first: a state that does not fit fails before any generator changes.
+        torch.Generator().set_state(t)
+        np.random.RandomState().set_state(np_state)
+        random.Random().setstate(py_state)
+    except (TypeError, ValueError, IndexError, RuntimeError, OverflowError, binascii.Error) as e:
+        raise ValueError(f"not a state of the random generators ({e})") from None
+    venv.set_state(state["env"])
+    torch.set_rng_state(t)
+    np.random.set_state(np_state)
+    random.setstate(py_state)
+    model._last_obs = venv.observe()
+    model._last_episode_starts = np.array(starts, dtype=bool)

@@ -26,7 +26,10 @@ from the labels when it runs.
 Checkpoints go to ``out/checkpoints/`` every ``checkpoint_every`` steps, each
 written atomically (SB3's ``CheckpointCallback`` writes the zip in place, so a
 run killed while saving would leave a truncated checkpoint that a resume then
-loads); a run resumes from the newest one.
+loads); a run resumes from the newest one. Beside each zip, ``ppo_N_steps.state.json``
+holds what the zip lacks (:func:`lfd.learners._sb3.training_state`: the generators' and the
+env's states), so that a resumed run is the run that was stopped: same seed, same policy,
+whether it was stopped or not.
 """
 
 from __future__ import annotations
@@ -42,8 +45,15 @@ from pathlib import Path
 import numpy as np
 
 from automata.atomic import OutputError, atomic_path, write_json_atomic
+from automata.jsonfile import loads
 from envs import EnvSpec
-from lfd.learners._sb3 import make_ppo, rollout_callback, set_torch_threads
+from lfd.learners._sb3 import (
+    make_ppo,
+    restore_training_state,
+    rollout_callback,
+    set_torch_threads,
+    training_state,
+)
 from lfd.learners.base import Fitted, Learner, Progress, TrainResult, read_to_resume, setting, validate_fields
 from lfd.learners.memory import MemorySB3Policy, memory_manifest
 from lfd.policies import PolicyManifest, SB3Policy, save_policy
@@ -137,6 +147,11 @@ class ExpertConfig:
         )
 
 
+def _state_path(zip_path: Path) -> Path:
+    """The training state beside a checkpoint ``ppo_N_steps.zip``: ``ppo_N_steps.state.json``."""
+    return zip_path.with_name(zip_path.stem + ".state.json")
+
+
 def _latest_checkpoint(ckpt_dir: Path) -> tuple[Path, int] | None:
     best = None
     for p in ckpt_dir.glob("ppo_*_steps.zip"):
@@ -219,6 +234,20 @@ class PPOExpert(Learner):
                 "remove it, and the run resumes from an earlier one (if there is none, from scratch)",
             )
             log.info("resuming from %s at %d steps", ck[0], ck[1])
+            state_path = _state_path(ck[0])
+            if state_path.exists():
+                read_to_resume(
+                    state_path,
+                    lambda p: restore_training_state(model, venv, loads(p.read_text())),
+                    "not the training state of the checkpoint beside it",
+                    f"remove it and {ck[0].name} (the run then resumes from an earlier checkpoint)",
+                )
+            else:
+                log.warning(
+                    "%s has no %s beside it (a checkpoint of an older version): the run resumes "
+                    "from it, but not as the stopped run would have gone on",
+                    ck[0], state_path.name,
+                )  # fmt: skip
             if ck[1] > cfg.total_timesteps:
                 log.warning(
                     "%s holds a checkpoint at %d steps, beyond this run's budget of %d: the "
@@ -251,7 +280,9 @@ class PPOExpert(Learner):
                 curve.append({**point, "wall_time": time.perf_counter() - t0})
             if n - last_ckpt >= config.checkpoint_every:
                 last_ckpt = n
-                with atomic_path(ckpt_dir / f"ppo_{n}_steps.zip", suffix=".zip") as tmp:
+                zip_path = ckpt_dir / f"ppo_{n}_steps.zip"
+                write_json_atomic(_state_path(zip_path), training_state(model, venv))
+                with atomic_path(zip_path, suffix=".zip") as tmp:
                     model.save(tmp)
                 write_json_atomic(curve_path, curve)
 

@@ -75,7 +75,7 @@ from lfd.learners._obs import (
     training_model,
     view_input_setting,
 )
-from lfd.learners._sb3 import make_ppo, set_torch_threads
+from lfd.learners._sb3 import make_ppo, restore_training_state, set_torch_threads, training_state
 from lfd.learners.base import Fitted, Learner, Progress, read_to_resume, setting, validate_fields
 from lfd.learners.memory import (
     MemorySB3Policy,
@@ -145,6 +145,7 @@ class GAILConfig:
 
 
 MODEL_FILE, REWARD_FILE, STATE_FILE, CURVE_FILE = ("model.zip", "reward_net.pt", "state.json", "curve.csv")
+TRAINER_FILE = "trainer_state.pkl"
 CURVE_FIELDS = [
     "round",
     "timesteps",
@@ -196,7 +197,11 @@ def train_gail(
     progress: Progress | None = None,
 ) -> tuple[object, list[dict]]:
     """Train GAIL; write the generator ``model.zip``, ``reward_net.pt``, ``curve.csv``, TensorBoard
-    logs and ``state.json`` (for resuming) into ``out``. Returns the generator and the curve."""
+    logs, and ``trainer_state.pkl`` and ``state.json`` (for resuming) into ``out``, every 10 rounds
+    and at the end. Returns the generator and the curve.
+
+    A run that resumes from them is the run that was stopped, to the bit: ``trainer_state.pkl``
+    (:func:`_trainer_state`) holds what neither SB3 nor imitation saves."""
     import torch
     from imitation.algorithms.adversarial.gail import GAIL
     from imitation.rewards.reward_nets import BasicRewardNet
@@ -282,7 +287,21 @@ def train_gail(
         custom_logger=logger,
         init_tensorboard=False,
     )
+    trainer._endless_expert_iterator = _Batches(trainer._demo_data_loader)
     n_rounds = cfg.total_timesteps // cfg.gen_train_timesteps
+    if resumed and start_round < n_rounds:
+        if (out / TRAINER_FILE).exists():
+            read_to_resume(
+                out / TRAINER_FILE,
+                lambda p: _restore_trainer(trainer, gen, venv, p, start_round),
+                "not the trainer state of this checkpoint",
+                "pass --no-resume to start over",
+            )
+        else:
+            log.warning(
+                "%s has no %s (a checkpoint of an older version): the run resumes from its generator "
+                "and reward net, but not as the stopped run would have gone on", out, TRAINER_FILE,
+            )  # fmt: skip
     curve_rows = read_to_resume(out / CURVE_FILE, read_curve)[:start_round] if resumed else []
     if resumed and (len(curve_rows) < start_round or any(set(CURVE_FIELDS) - set(r) for r in curve_rows)):
         raise OutputError(
@@ -316,7 +335,9 @@ def train_gail(
         if progress is not None:
             progress(row["timesteps"], n_rounds * cfg.gen_train_timesteps)
         if (r + 1) % 10 == 0 or r + 1 == n_rounds:
-            _checkpoint(out, gen, reward_net, curve_rows, cfg, seed, r + 1)
+            _checkpoint(
+                out, gen, reward_net, curve_rows, cfg, seed, r + 1, _trainer_state(trainer, gen, venv, r + 1)
+            )
     tb.close()
     if resumed and start_round >= n_rounds:
         log.info("nothing to do: %s already holds %d rounds", out, start_round)
@@ -381,15 +402,139 @@ def _cfg_json(cfg: GAILConfig) -> dict:
     return d
 
 
-def _checkpoint(out: Path, gen, reward_net, rows, cfg, seed, rnd) -> None:
+def _checkpoint(out: Path, gen, reward_net, rows, cfg, seed, rnd, trainer_state: dict) -> None:
+    """The files a resumed run starts from; ``state.json`` last, so that a run stopped while saving
+    leaves files of two rounds, which :func:`_restore_trainer` refuses, never a silent mix."""
+    import pickle
+
     import torch
 
+    with atomic_path(out / TRAINER_FILE) as tmp:
+        tmp.write_bytes(pickle.dumps(trainer_state, protocol=pickle.HIGHEST_PROTOCOL))
     with atomic_path(out / MODEL_FILE, suffix=".zip") as tmp:
         gen.save(tmp)
     with atomic_path(out / REWARD_FILE) as tmp:
         torch.save(reward_net.state_dict(), tmp)
     write_csv_atomic(out / CURVE_FILE, rows, CURVE_FIELDS)
     write_json_atomic(out / STATE_FILE, {"round": rnd, "seed": seed, "config": _cfg_json(cfg)})
+
+
+class _Batches:
+    """imitation's endless iterator over the demonstrations' data loader
+    (``itertools.chain.from_iterable(itertools.repeat(loader))``: one shuffled pass after the
+    other, drawn from torch's generator when a pass starts), which also knows where it is: the
+    generator's state when the current pass started and the batches taken from it since."""
+
+    def __init__(self, loader) -> None:
+        self.loader = loader
+        self._it = None
+        self._start = None
+        self._taken = 0
+
+    def __iter__(self):
+        return self
+
+    def __next__(self):
+        import torch
+
+        while True:
+            if self._it is None:
+                self._start, self._taken = torch.get_rng_state(), 0
+                self._it = iter(self.loader)
+            try:
+                batch = next(self._it)
+            except StopIteration:
+                self._it = None
+                continue
+            self._taken += 1
+            return batch
+
+    def position(self):
+        return None if self._it is None else (self._start, self._taken)
+
+    def seek(self, position) -> None:
+        """Draw the pass again from its generator state and skip the batches taken (torch's
+        generator is left as the pass left it: restore it afterwards)."""
+        import torch
+
+        self._it = None
+        if position is None:
+            return
+        start, taken = position
+        torch.set_rng_state(start)
+        self._it, self._start, self._taken = iter(self.loader), start, 0
+        for _ in range(taken):
+            next(self._it)
+            self._taken += 1
+
+
+_BUFFERING_KEYS = (
+    "_trajectories",
+    "_ep_lens",
+    "_init_reset",
+    "_traj_accum",
+    "_saved_acts",
+    "_timesteps",
+    "n_transitions",
+)
+_REWARD_WRAPPER_KEYS = ("episode_rewards", "_cumulative_rew", "_old_obs", "_actions")
+
+
+def _trainer_state(trainer, gen, venv, rnd: int) -> dict:
+    """What GAIL needs besides the generator's zip and the reward net to go on exactly as it would
+    have after round ``rnd``: the PPO run's generators and env (:func:`training_state`), the
+    discriminator's optimizer, the replay buffer of generator samples, the partial trajectories
+    of imitation's env wrappers and where the demonstrations' shuffled pass is. imitation saves
+    none of these (its wrappers keep them in private attributes, read here by name)."""
+    buf = trainer._gen_replay_buffer._buffer
+    return {
+        "round": rnd,
+        "sb3": training_state(gen, venv),
+        "disc_opt": trainer._disc_opt.state_dict(),
+        "replay": {"arrays": buf._arrays, "n_data": buf._n_data, "idx": buf._idx},
+        "buffering": {k: getattr(trainer.venv_buffering, k) for k in _BUFFERING_KEYS},
+        "reward_wrapper": {k: getattr(trainer.venv_wrapped, k) for k in _REWARD_WRAPPER_KEYS},
+        "demo_batches": trainer._endless_expert_iterator.position(),
+        "steps": [trainer._global_step, trainer._disc_step],
+    }
+
+
+def _restore_trainer(trainer, gen, venv, path: Path, rnd: int) -> None:
+    """Put :func:`_trainer_state`'s dict from ``path`` back (a ``ValueError`` when it is not the
+    state of round ``rnd``, the round ``state.json`` records, or does not fit this trainer)."""
+    import pickle
+
+    st = pickle.loads(path.read_bytes())
+    keys = {"round", "sb3", "disc_opt", "replay", "buffering", "reward_wrapper", "demo_batches", "steps"}
+    if not isinstance(st, dict) or set(st) != keys:
+        raise ValueError(f"a trainer state has the keys {sorted(keys)}")
+    if st["round"] != rnd:
+        raise ValueError(
+            f"it is the state after round {st['round']}, but {STATE_FILE} records round {rnd} "
+            "(the run was stopped while it saved)"
+        )
+    buf = trainer._gen_replay_buffer._buffer
+    arrays = st["replay"]["arrays"]
+    if (
+        not isinstance(arrays, dict)
+        or arrays.keys() != buf._arrays.keys()
+        or any(
+            not isinstance(arrays[k], np.ndarray) or arrays[k].shape != v.shape or arrays[k].dtype != v.dtype
+            for k, v in buf._arrays.items()
+        )
+    ):
+        raise ValueError("the replay buffer is not of this trainer's shape")
+    if set(st["buffering"]) != set(_BUFFERING_KEYS) or set(st["reward_wrapper"]) != set(_REWARD_WRAPPER_KEYS):
+        raise ValueError("the env wrappers' state is not of this version of imitation")
+    trainer._endless_expert_iterator.seek(st["demo_batches"])
+    restore_training_state(gen, venv, st["sb3"])  # after seek: the generators as they were
+    trainer._disc_opt.load_state_dict(st["disc_opt"])
+    buf._arrays, buf._n_data, buf._idx = arrays, int(st["replay"]["n_data"]), int(st["replay"]["idx"])
+    for k, v in st["buffering"].items():
+        setattr(trainer.venv_buffering, k, v)
+    for k, v in st["reward_wrapper"].items():
+        setattr(trainer.venv_wrapped, k, v)
+    trainer._global_step, trainer._disc_step = st["steps"]
 
 
 def read_curve(path: Path) -> list[dict]:

@@ -148,3 +148,57 @@ def test_memory_starts_draw_the_first_memory_among_them():
     assert len(set(got.tolist())) > 1
     with pytest.raises(LabelMemoryError, match="states of the memory"):
         SB3TabularVecEnv(mdp, num_envs=2, memory=mem, memory_starts=[mem.n_memory])
+
+
+@pytest.mark.parametrize("with_memory", [False, True])
+def test_an_env_set_to_another_s_state_goes_on_as_it_would(with_memory):
+    """`get_state` then `set_state` on a fresh env of the same model: the next 60 steps (random
+    starts, slips, memories drawn among starts) are the ones the first env takes; a state that
+    does not fit is a `ValueError`, and leaves the env as it was."""
+    import json
+
+    from envs import SB3TabularVecEnv
+
+    mdp = envs.make_mdp("Waypoints")
+    mem = seen_labels(mdp.labels) if with_memory else None
+    starts = np.array([mem.start("a"), mem.start("b")]) if with_memory else None
+
+    def make():
+        return SB3TabularVecEnv(mdp, num_envs=8, memory=mem, memory_starts=starts, random_start=True, seed=4)
+
+    rng = np.random.default_rng(0)
+    acts = rng.integers(mdp.n_actions, size=(80, 8))
+    a = make()
+    a.reset()
+    for t in range(20):
+        a.step(acts[t])
+    state = json.loads(json.dumps(a.get_state()))  # what a checkpoint file holds
+    b = make()
+    b.set_state(state)
+    np.testing.assert_array_equal(b.observe(), a.observe())
+    for t in range(20, 80):
+        oa, ra, da, ia = a.step(acts[t])
+        ob, rb, db, ib = b.step(acts[t])
+        np.testing.assert_array_equal(oa, ob)
+        np.testing.assert_array_equal(ra, rb)
+        np.testing.assert_array_equal(da, db)
+        assert [i.get("memory") for i in ia] == [i.get("memory") for i in ib]
+    c = make()
+    c.reset()
+    before = c.get_state()
+    sim = state["sim"]
+    bad = [
+        {**state, "sim": {**sim, "s": sim["s"][:3]}},
+        {**state, "sim": {**sim, "s": [mdp.n_states] * 8}},
+        {**state, "sim": {**sim, "t": [True] * 8}},
+        {**state, "sim": {**sim, "rng": {"bit_generator": "MT19937"}}},
+        {**state, "seed": "4"},
+        {k: v for k, v in state.items() if k != "sim"},
+        {**state, "memory": None if with_memory else {"m": [0] * 8, "rng": sim["rng"]}},
+    ]
+    if with_memory:
+        bad.append({**state, "memory": {**state["memory"], "m": [mem.n_memory] * 8}})
+    for s in bad:
+        with pytest.raises(ValueError):
+            c.set_state(s)
+        assert c.get_state() == before

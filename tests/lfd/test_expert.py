@@ -39,6 +39,58 @@ def test_resume_from_checkpoint(tmp_path, mdp1):
     assert curve[-1]["timesteps"] == 8192 and len(curve) > len(first_curve)
 
 
+@pytest.mark.parametrize("env, task", [(ENV, None), ("Waypoints", "waypoints")])
+def test_a_resumed_run_is_the_run_that_was_stopped(tmp_path, env, task):
+    """Stopped at 4,096 steps and resumed to 8,192, the expert is the one an uninterrupted run of
+    8,192 steps gives, weight for weight, with the same learning curve. Before, `PPO.load` seeded
+    the generators again and restarted every episode: the seed-0 run of 20,480 steps resumed at
+    4,096 ended at exact value 0.046 instead of 0.837. On a task the DFA states travel too."""
+    import torch
+    from stable_baselines3 import PPO
+
+    from lfd.learners.expert import ExpertConfig, PPOExpert
+
+    def run(out, steps):
+        cfg = ExpertConfig(total_timesteps=steps, checkpoint_every=2048, task=task)
+        return PPOExpert("expert").train(None, env, cfg, seed=3, out=out, eval_episodes=0)
+
+    run(tmp_path / "a", 8192)
+    run(tmp_path / "b", 4096)
+    assert (tmp_path / "b" / "checkpoints" / "ppo_4096_steps.state.json").is_file()
+    assert run(tmp_path / "b", 8192).info["resumed_from"] == 4096
+    pa = PPO.load(tmp_path / "a" / "model.zip", device="cpu").policy.state_dict()
+    pb = PPO.load(tmp_path / "b" / "model.zip", device="cpu").policy.state_dict()
+    assert pa.keys() == pb.keys() and all(torch.equal(pa[k], pb[k]) for k in pa)
+    ca, cb = (json.loads((tmp_path / x / "curve.json").read_text()) for x in "ab")
+    assert [{**c, "wall_time": 0} for c in ca] == [{**c, "wall_time": 0} for c in cb]
+
+
+def test_a_checkpoint_without_its_training_state_resumes_with_a_warning(tmp_path, caplog):
+    """A checkpoint of an older version (no state beside it) still resumes, and says that the run
+    will differ; a junk state is one error naming it."""
+    from automata.atomic import OutputError
+
+    out = tmp_path / "e"
+    train_expert(ENV, out, timesteps=2048, checkpoint_every=2048, eval_episodes=0)
+    state = out / "checkpoints" / "ppo_2048_steps.state.json"
+    good = json.loads(state.read_text())
+    for junk in ("{junk", json.dumps({**good, "num_timesteps": 4096}), json.dumps({**good, "torch": "AAAA"})):
+        state.write_text(junk)
+        with pytest.raises(
+            OutputError, match=r"ppo_2048_steps\.state\.json: not the training state .*remove it"
+        ):
+            train_expert(ENV, out, timesteps=4096, checkpoint_every=2048, eval_episodes=0)
+    env_state = good["env"]
+    for bad in ({**env_state["sim"], "s": [10**6] * 16}, {**env_state["sim"], "s": [0] * 3}):
+        state.write_text(json.dumps({**good, "env": {**env_state, "sim": bad}}))
+        with pytest.raises(OutputError, match="not the training state"):
+            train_expert(ENV, out, timesteps=4096, checkpoint_every=2048, eval_episodes=0)
+    state.unlink()
+    with caplog.at_level("WARNING"):
+        r = train_expert(ENV, out, timesteps=4096, checkpoint_every=2048, eval_episodes=0)
+    assert r.info["resumed_from"] == 2048 and "no ppo_2048_steps.state.json beside it" in caplog.text
+
+
 def test_same_seed_same_expert(tmp_path, mdp1):
     a = train_expert(ENV, tmp_path / "a", timesteps=2048, seed=5, eval_episodes=5, resume=False)
     b = train_expert(ENV, tmp_path / "b", timesteps=2048, seed=5, eval_episodes=5, resume=False)

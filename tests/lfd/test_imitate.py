@@ -165,7 +165,7 @@ def test_train_refuses_a_folder_of_other_settings_unless_overwrite(tmp_path, ora
         lfd.train("synthesis-reach", oracle_demos, out=out, eval_episodes=5, overwrite="no")
 
 
-def test_gail_refuses_to_resume_from_files_it_did_not_write(tmp_path, oracle_demos):
+def test_gail_refuses_to_resume_from_files_it_did_not_write(tmp_path, oracle_demos, caplog):
     """A truncated model.zip, a junk reward_net.pt, a cut curve.csv: tracebacks (and, for the
     cut curve, a run that reported 256 steps for 1,280), now one error naming the file."""
     import shutil
@@ -181,6 +181,17 @@ def test_gail_refuses_to_resume_from_files_it_did_not_write(tmp_path, oracle_dem
         ("model.zip", lambda b: b[:100], "model.zip: cannot resume from it"),
         ("reward_net.pt", lambda b: b"junk", "reward_net.pt: cannot resume from it"),
         ("curve.csv", lambda b: b"\n".join(b.split(b"\n")[:3]) + b"\n", "curve.csv: holds 2 complete rounds"),
+        (
+            "trainer_state.pkl",
+            lambda b: b[:50],
+            "trainer_state.pkl: not the trainer state of this checkpoint",
+        ),
+        # Stopped between the trainer state and state.json: files of two rounds.
+        (
+            "state.json",
+            lambda b: b.replace(b'"round": 4', b'"round": 2'),
+            "state after round 4, but state.json records round 2",
+        ),
     ):
         shutil.copytree(g, tmp_path / "h", dirs_exist_ok=False)
         p = tmp_path / "h" / name
@@ -188,3 +199,40 @@ def test_gail_refuses_to_resume_from_files_it_did_not_write(tmp_path, oracle_dem
         with pytest.raises(OutputError, match=needle):
             train_gail(oracle_demos, ENV, tmp_path / "h", more, seed=0)
         shutil.rmtree(tmp_path / "h")
+    # A checkpoint of an older version, without the trainer state: resumed, with a warning.
+    (g / "trainer_state.pkl").unlink()
+    with caplog.at_level("WARNING"):
+        _, curve = train_gail(oracle_demos, ENV, g, more, seed=0)
+    assert curve[-1]["round"] == 8 and "has no trainer_state.pkl" in caplog.text
+
+
+@pytest.mark.parametrize("history, obs", [("none", "compact"), ("seen", "compact"), ("none", "egocentric")])
+def test_a_resumed_gail_run_is_the_run_that_was_stopped(tmp_path, oracle_demos, history, obs):
+    """Stopped after its checkpoint at round 10 of 12 and resumed, GAIL ends with the generator,
+    the reward net and the curve of an uninterrupted run, to the bit. Before, the resumed run
+    seeded the generators again, restarted every episode and started the discriminator's
+    optimizer, its replay buffer and the demonstrations' pass afresh: another run."""
+    import torch
+    from stable_baselines3 import PPO
+
+    from lfd.learners.gail import GAILConfig, read_curve, train_gail
+
+    cfg = GAILConfig(total_timesteps=6144, n_steps=128, n_envs=4, history=history, obs=obs)
+
+    def interrupt(done, total):
+        if done > 10 * 512:
+            raise KeyboardInterrupt
+
+    train_gail(oracle_demos, ENV, tmp_path / "a", cfg, seed=2)
+    with pytest.raises(KeyboardInterrupt):
+        train_gail(oracle_demos, ENV, tmp_path / "b", cfg, seed=2, progress=interrupt)
+    assert (tmp_path / "b" / "trainer_state.pkl").is_file()
+    train_gail(oracle_demos, ENV, tmp_path / "b", cfg, seed=2)
+    ca, cb = (read_curve(tmp_path / x / "curve.csv") for x in "ab")
+    assert [{**r, "wall_time": 0} for r in ca] == [{**r, "wall_time": 0} for r in cb]
+    for name, read in (
+        ("model.zip", lambda p: PPO.load(p, device="cpu").policy.state_dict()),
+        ("reward_net.pt", lambda p: torch.load(p, weights_only=True)),
+    ):
+        pa, pb = read(tmp_path / "a" / name), read(tmp_path / "b" / name)
+        assert pa.keys() == pb.keys() and all(torch.equal(pa[k], pb[k]) for k in pa), name

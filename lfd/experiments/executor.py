@@ -203,7 +203,8 @@ PROBE_TIMEOUT_S = 5.0
 def unreachable(address: str, timeout: float = PROBE_TIMEOUT_S) -> str | None:
     """Why nothing answers at a Ray ``address`` of the form ``HOST:PORT`` or ``ray://HOST:PORT``,
     or None if a TCP connection to it opens within ``timeout`` seconds (or the address has no
-    port, such as ``auto``, and Ray's own lookup decides).
+    port, such as ``auto``, and Ray's own lookup decides; a ``ray://`` address without one is
+    refused, since gRPC would wait 30 s on port 443).
 
     Without this check, ``ray.init`` retries a dead address 20 times
     (``RAY_NUM_REDIS_GET_RETRIES``) in silence: a sweep on a port where nothing listened was
@@ -212,6 +213,9 @@ def unreachable(address: str, timeout: float = PROBE_TIMEOUT_S) -> str | None:
 
     host, sep, port = address.removeprefix("ray://").rpartition(":")
     if not sep or not host or not port.isdigit():
+        if address.startswith("ray://"):
+            # gRPC would try port 443 for 30 s; the Ray Client server listens on 10001 by default.
+            return "a Ray Client address needs its port: ray://HOST:PORT (10001 unless the head set another)"
         return None
     host = host.strip("[]")  # [::1]:6379
     try:

@@ -109,6 +109,9 @@ def test_unreachable_tells_why_nothing_answers_at_an_address():
         assert unreachable(f"ray://127.0.0.1:{s.getsockname()[1]}") is None
     for address in ("auto", "local", "127.0.0.1", "host:port"):  # no port: Ray's lookup
         assert unreachable(address) is None
+    # A Ray Client address without a port: gRPC tried port 443 for 30 s before Ray's timeout.
+    for address in ("ray://127.0.0.1", "ray://host:port", "ray://"):
+        assert "needs its port: ray://HOST:PORT" in unreachable(address)
 
 
 def test_an_address_where_nothing_listens_is_one_error_line_not_ray_s_retries(tmp_path):

@@ -101,13 +101,25 @@ def _check_parent(p: Path) -> None:
         raise OutputError(f"{p}: cannot write in {anc} (permission denied)")
 
 
+def _not_an_option(path: str | Path, kind: str) -> Path:
+    """``Path(path)``, unless its name starts with ``--``: then it is an option that a path option
+    took as its value (``lfd env show X --png --help`` wrote a picture named ``--help``)."""
+    p = Path(path)
+    if p.name.startswith("--"):
+        raise OutputError(
+            f"{p}: looks like an option, not a path for the {kind} (the option before it takes a "
+            "path); give a path, or rename the output"
+        )
+    return p
+
+
 def check_output_file(path: str | Path, kind: str, looks_like=None) -> Path:
     """Check that ``path`` may be written as a file of ``kind`` (see the module docstring).
 
     ``looks_like(path) -> bool`` tells an existing file that is an earlier output of this
     kind, which may be replaced; without it any existing regular file may be replaced.
     """
-    p = Path(path)
+    p = _not_an_option(path, kind)
     if p.is_dir():
         raise OutputError(f"{p}: is a folder; give the path of a file to write the {kind} to")
     _check_parent(p)
@@ -125,7 +137,7 @@ def check_output_dir(path: str | Path, kind: str, marker: str | tuple[str, ...])
     """Check that ``path`` may be written as a folder of ``kind`` (a plural noun, such as
     "demonstrations"): absent, empty, or an earlier output of this kind (it holds ``marker``, or
     one of them)."""
-    p = Path(path)
+    p = _not_an_option(path, kind)
     if p.exists() and not p.is_dir():
         raise OutputError(f"{p}: is a file; the {kind} go in a folder")
     if p.is_dir():

@@ -25,6 +25,17 @@ def test_env_show_ascii_and_png(tmp_path):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_an_option_taken_for_a_path_is_refused(tmp_path, monkeypatch):
+    """`--png --help` wrote a picture named `--help` (click gives `--png` the next word); an output
+    named `--...` is refused, in one line, and nothing is written. An output folder too."""
+    monkeypatch.chdir(tmp_path)
+    r = runner.invoke(app, ["env", "show", "SlipperyDistShift1-v0", "--png", "--help"])
+    assert r.exit_code == 2 and "--help: looks like an option, not a path for the picture" in r.output
+    r = runner.invoke(app, ["demos", "record", "SlipperyDistShift1-v0", "--out", "--json", "-n", "1"])
+    assert r.exit_code == 2 and "--json: looks like an option" in r.output
+    assert not list(tmp_path.iterdir())
+
+
 def test_env_info_on_own_layout_file(tmp_path):
     p = tmp_path / "mine.txt"
     p.write_text("#######\n#>...G#\n#..L..#\n#######\n")

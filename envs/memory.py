@@ -264,7 +264,7 @@ def state_generator(state: Any) -> np.random.Generator:
     rng = np.random.default_rng()
     try:
         rng.bit_generator.state = state
-    except (TypeError, ValueError, KeyError) as e:
+    except (TypeError, ValueError, KeyError, OverflowError) as e:
         raise ValueError(f"rng: not a PCG64 state ({e})") from None
     return rng
 

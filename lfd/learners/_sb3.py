@@ -104,11 +104,13 @@ def restore_training_state(model, venv, state: dict) -> None:
     keys = {"version", "num_timesteps", "torch", "numpy", "python", "env", "episode_starts"}
     if not isinstance(state, dict) or set(state) != keys:
         raise ValueError(f"a training state has the keys {sorted(keys)}")
+    if type(state["num_timesteps"]) is not int:
+        raise ValueError(f"num_timesteps: expected an integer, got {state['num_timesteps']!r}")
     if state["version"] != STATE_VERSION:
         raise ValueError(f"version {state['version']!r}, not {STATE_VERSION}")
     if state["num_timesteps"] != model.num_timesteps:
         raise ValueError(
-            f"it is the state at {state['num_timesteps']} steps, not at the checkpoint's {model.num_timesteps}"
+            f"it is the state at {state['num_timesteps']!r} steps, not at the checkpoint's {model.num_timesteps}"
         )
     starts = state["episode_starts"]
     if not (
@@ -119,7 +121,21 @@ def restore_training_state(model, venv, state: dict) -> None:
         t = torch.frombuffer(bytearray(base64.b64decode(state["torch"], validate=True)), dtype=torch.uint8)
         name, mt, pos, has_gauss, gauss = state["numpy"]
         version, internal, pgauss = state["python"]
-        np_state = (name, np.asarray(mt, dtype=np.uint32), pos, has_gauss, gauss)
+        # numpy's legacy set_state checks neither pos nor the keys' range: a pos out of 0..624
+        # read memory out of bounds (a segfault in SB3's minibatch permutation).
+        if not (
+            name == "MT19937"
+            and isinstance(mt, list)
+            and len(mt) == 624
+            and all(type(k) is int and 0 <= k < 2**32 for k in mt)
+            and type(pos) is int
+            and 0 <= pos <= 624
+            and type(has_gauss) is int
+            and has_gauss in (0, 1)
+            and type(gauss) in (int, float)
+        ):
+            raise ValueError("numpy: not an MT19937 state of 624 keys and a position in 0..624")
+        np_state = (name, np.asarray(mt, dtype=np.uint32), pos, has_gauss, float(gauss))
         py_state = (version, tuple(internal), pgauss)
         # Set on copies first: a state that does not fit fails before any generator changes.
         torch.Generator().set_state(t)

@@ -266,9 +266,15 @@ class PPOExpert(Learner):
                 "remove it (the resumed run then logs its curve from the checkpoint on)",
             )
         every = config.curve_every
-
+        # The last point of a shorter budget is off the schedule of `curve_every` (every point at
+        # least `every` steps after the one before): left out, the curve is an uninterrupted run's.
+        on_schedule, last_curve = [], -1
+        for c in curve:
+            if every is None or c["timesteps"] - last_curve >= every:
+                on_schedule.append(c)
+                last_curve = c["timesteps"]
+        curve = on_schedule
         last_ckpt = model.num_timesteps
-        last_curve = curve[-1]["timesteps"] if curve else -1
 
         def record(final: bool = False) -> None:
             """Curve points and checkpoints after each PPO update."""

@@ -241,11 +241,13 @@ def train_gail(
     state_path = out / STATE_FILE
     start_round = 0
     resumed = False
+    trainer_sha = None
     if resume and state_path.exists() and (out / MODEL_FILE).exists():
         try:
             st = json.loads(state_path.read_text())
             ok = isinstance(st, dict) and st.get("config") == _cfg_json(cfg) and st.get("seed") == seed
             rnd = int(st["round"]) if ok else 0
+            trainer_sha = st.get("trainer_sha256") if ok else None
         except (ValueError, KeyError, TypeError):
             log.warning("%s is corrupt; starting over", state_path)
             ok, rnd = False, 0
@@ -293,7 +295,7 @@ def train_gail(
         if (out / TRAINER_FILE).exists():
             read_to_resume(
                 out / TRAINER_FILE,
-                lambda p: _restore_trainer(trainer, gen, venv, p, start_round),
+                lambda p: _restore_trainer(trainer, gen, venv, p, start_round, trainer_sha),
                 "not the trainer state of this checkpoint",
                 "pass --no-resume to start over",
             )
@@ -405,18 +407,26 @@ def _cfg_json(cfg: GAILConfig) -> dict:
 def _checkpoint(out: Path, gen, reward_net, rows, cfg, seed, rnd, trainer_state: dict) -> None:
     """The files a resumed run starts from; ``state.json`` last, so that a run stopped while saving
     leaves files of two rounds, which :func:`_restore_trainer` refuses, never a silent mix."""
+    import hashlib
     import pickle
 
     import torch
 
+    blob = pickle.dumps(trainer_state, protocol=pickle.HIGHEST_PROTOCOL)
     with atomic_path(out / TRAINER_FILE) as tmp:
-        tmp.write_bytes(pickle.dumps(trainer_state, protocol=pickle.HIGHEST_PROTOCOL))
+        tmp.write_bytes(blob)
     with atomic_path(out / MODEL_FILE, suffix=".zip") as tmp:
         gen.save(tmp)
     with atomic_path(out / REWARD_FILE) as tmp:
         torch.save(reward_net.state_dict(), tmp)
     write_csv_atomic(out / CURVE_FILE, rows, CURVE_FIELDS)
-    write_json_atomic(out / STATE_FILE, {"round": rnd, "seed": seed, "config": _cfg_json(cfg)})
+    stamp = {
+        "round": rnd,
+        "seed": seed,
+        "config": _cfg_json(cfg),
+        "trainer_sha256": hashlib.sha256(blob).hexdigest(),
+    }
+    write_json_atomic(out / STATE_FILE, stamp)
 
 
 class _Batches:
@@ -464,7 +474,8 @@ class _Batches:
         torch.set_rng_state(start)
         self._it, self._start, self._taken = iter(self.loader), start, 0
         for _ in range(taken):
-            next(self._it)
+            if next(self._it, None) is None:
+                raise ValueError(f"the demonstrations' pass has fewer than the {taken} batches taken")
             self._taken += 1
 
 
@@ -499,12 +510,21 @@ def _trainer_state(trainer, gen, venv, rnd: int) -> dict:
     }
 
 
-def _restore_trainer(trainer, gen, venv, path: Path, rnd: int) -> None:
-    """Put :func:`_trainer_state`'s dict from ``path`` back (a ``ValueError`` when it is not the
-    state of round ``rnd``, the round ``state.json`` records, or does not fit this trainer)."""
+def _restore_trainer(trainer, gen, venv, path: Path, rnd: int, sha256: str | None) -> None:
+    """Put :func:`_trainer_state`'s dict from ``path`` back: a ``ValueError`` when it is not the
+    file that ``state.json`` records (its SHA-256, checked before it is unpickled: a file of
+    another round, left by a run stopped while it saved, or a damaged one), or does not fit this
+    trainer. Like SB3's ``model.zip``, it is a pickle: the run's folder is trusted."""
+    import hashlib
     import pickle
 
-    st = pickle.loads(path.read_bytes())
+    blob = path.read_bytes()
+    if sha256 is None or hashlib.sha256(blob).hexdigest() != sha256:
+        raise ValueError(
+            f"it is not the file that {STATE_FILE} records (its SHA-256 differs: damaged, or of "
+            "another round, left by a run stopped while it saved)"
+        )
+    st = pickle.loads(blob)
     keys = {"round", "sb3", "disc_opt", "replay", "buffering", "reward_wrapper", "demo_batches", "steps"}
     if not isinstance(st, dict) or set(st) != keys:
         raise ValueError(f"a trainer state has the keys {sorted(keys)}")

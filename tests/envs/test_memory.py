@@ -192,6 +192,7 @@ def test_an_env_set_to_another_s_state_goes_on_as_it_would(with_memory):
         {**state, "sim": {**sim, "s": [mdp.n_states] * 8}},
         {**state, "sim": {**sim, "t": [True] * 8}},
         {**state, "sim": {**sim, "rng": {"bit_generator": "MT19937"}}},
+        {**state, "sim": {**sim, "rng": {**sim["rng"], "state": {**sim["rng"]["state"], "state": -1}}}},
         {**state, "seed": "4"},
         {k: v for k, v in state.items() if k != "sim"},
         {**state, "memory": None if with_memory else {"m": [0] * 8, "rng": sim["rng"]}},

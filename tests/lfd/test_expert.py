@@ -39,25 +39,34 @@ def test_resume_from_checkpoint(tmp_path, mdp1):
     assert curve[-1]["timesteps"] == 8192 and len(curve) > len(first_curve)
 
 
-@pytest.mark.parametrize("env, task", [(ENV, None), ("Waypoints", "waypoints")])
-def test_a_resumed_run_is_the_run_that_was_stopped(tmp_path, env, task):
+@pytest.mark.parametrize(
+    "env, task, curve_every, stop, steps",
+    [
+        (ENV, None, None, 4096, 8192),
+        ("Waypoints", "waypoints", None, 4096, 8192),
+        (ENV, None, 3000, 6144, 10240),
+    ],
+)
+def test_a_resumed_run_is_the_run_that_was_stopped(tmp_path, env, task, curve_every, stop, steps):
     """Stopped at 4,096 steps and resumed to 8,192, the expert is the one an uninterrupted run of
     8,192 steps gives, weight for weight, with the same learning curve. Before, `PPO.load` seeded
     the generators again and restarted every episode: the seed-0 run of 20,480 steps resumed at
-    4,096 ended at exact value 0.046 instead of 0.837. On a task the DFA states travel too."""
+    4,096 ended at exact value 0.046 instead of 0.837. On a task the DFA states travel too. With
+    `curve_every=3000` the points fall at 4,096 and 8,192; the run stopped at 6,144 ended with a
+    point there, which moved every later one (4,096, 6,144, 10,240): it is left out."""
     import torch
     from stable_baselines3 import PPO
 
     from lfd.learners.expert import ExpertConfig, PPOExpert
 
     def run(out, steps):
-        cfg = ExpertConfig(total_timesteps=steps, checkpoint_every=2048, task=task)
+        cfg = ExpertConfig(total_timesteps=steps, checkpoint_every=2048, task=task, curve_every=curve_every)
         return PPOExpert("expert").train(None, env, cfg, seed=3, out=out, eval_episodes=0)
 
-    run(tmp_path / "a", 8192)
-    run(tmp_path / "b", 4096)
-    assert (tmp_path / "b" / "checkpoints" / "ppo_4096_steps.state.json").is_file()
-    assert run(tmp_path / "b", 8192).info["resumed_from"] == 4096
+    run(tmp_path / "a", steps)
+    run(tmp_path / "b", stop)
+    assert (tmp_path / "b" / "checkpoints" / f"ppo_{stop}_steps.state.json").is_file()
+    assert run(tmp_path / "b", steps).info["resumed_from"] == stop
     pa = PPO.load(tmp_path / "a" / "model.zip", device="cpu").policy.state_dict()
     pb = PPO.load(tmp_path / "b" / "model.zip", device="cpu").policy.state_dict()
     assert pa.keys() == pb.keys() and all(torch.equal(pa[k], pb[k]) for k in pa)
@@ -74,7 +83,15 @@ def test_a_checkpoint_without_its_training_state_resumes_with_a_warning(tmp_path
     train_expert(ENV, out, timesteps=2048, checkpoint_every=2048, eval_episodes=0)
     state = out / "checkpoints" / "ppo_2048_steps.state.json"
     good = json.loads(state.read_text())
-    for junk in ("{junk", json.dumps({**good, "num_timesteps": 4096}), json.dumps({**good, "torch": "AAAA"})):
+    # numpy's own set_state takes a position out of 0..624, and training then segfaulted.
+    numpy_pos = [[*good["numpy"][:2], pos, *good["numpy"][3:]] for pos in (10**6, -5, 625)]
+    for junk in (
+        "{junk",
+        json.dumps({**good, "num_timesteps": 4096}),
+        json.dumps({**good, "num_timesteps": "2048"}),
+        json.dumps({**good, "torch": "AAAA"}),
+        *(json.dumps({**good, "numpy": n}) for n in numpy_pos),
+    ):
         state.write_text(junk)
         with pytest.raises(
             OutputError, match=r"ppo_2048_steps\.state\.json: not the training state .*remove it"

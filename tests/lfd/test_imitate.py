@@ -168,6 +168,7 @@ def test_train_refuses_a_folder_of_other_settings_unless_overwrite(tmp_path, ora
 def test_gail_refuses_to_resume_from_files_it_did_not_write(tmp_path, oracle_demos, caplog):
     """A truncated model.zip, a junk reward_net.pt, a cut curve.csv: tracebacks (and, for the
     cut curve, a run that reported 256 steps for 1,280), now one error naming the file."""
+    import pickle
     import shutil
 
     from automata.atomic import OutputError
@@ -186,7 +187,14 @@ def test_gail_refuses_to_resume_from_files_it_did_not_write(tmp_path, oracle_dem
             lambda b: b[:50],
             "trainer_state.pkl: not the trainer state of this checkpoint",
         ),
-        # Stopped between the trainer state and state.json: files of two rounds.
+        # A whole pickle, but not the one state.json records (checked before it is unpickled), as a
+        # run stopped between the trainer state and state.json leaves it.
+        (
+            "trainer_state.pkl",
+            lambda b: pickle.dumps({"round": 4}),
+            "it is not the file that state.json records",
+        ),
+        # The recorded pickle, but state.json says another round.
         (
             "state.json",
             lambda b: b.replace(b'"round": 4', b'"round": 2'),

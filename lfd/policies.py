@@ -435,7 +435,15 @@ class ActorCriticModel:
         torch.manual_seed(seed)
 
     def save(self, path) -> None:
-        self.policy.save(str(path))
+        save_sb3_policy(self.policy, path)
+
+
+def save_sb3_policy(policy, path) -> None:
+    """SB3's ``policy.save`` through an open file: ``torch.save`` to a path names the archive's
+    folder inside the file after the path, so the bytes of two saves of one policy differed
+    (an atomic write's temporary name is random); to a file it is always ``archive``."""
+    with open(path, "wb") as fh:
+        policy.save(fh)
 
 
 def oracle_policy(mdp: TabularMDP) -> TabularPolicy:

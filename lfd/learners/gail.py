@@ -417,8 +417,8 @@ def _checkpoint(out: Path, gen, reward_net, rows, cfg, seed, rnd, trainer_state:
         tmp.write_bytes(blob)
     with atomic_path(out / MODEL_FILE, suffix=".zip") as tmp:
         gen.save(tmp)
-    with atomic_path(out / REWARD_FILE) as tmp:
-        torch.save(reward_net.state_dict(), tmp)
+    with atomic_path(out / REWARD_FILE) as tmp, open(tmp, "wb") as fh:
+        torch.save(reward_net.state_dict(), fh)  # to a file: the same bytes whatever tmp's name
     write_csv_atomic(out / CURVE_FILE, rows, CURVE_FIELDS)
     stamp = {
         "round": rnd,

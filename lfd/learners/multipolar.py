@@ -69,6 +69,7 @@ from lfd.policies import (
     read_manifest,
     register_kind,
     save_policy,
+    save_sb3_policy,
 )
 
 log = logging.getLogger(__name__)
@@ -339,7 +340,7 @@ class Multipolar(Learner):
             residual=config.residual,
             scales=config.scales.value,
         )
-        save_policy(out, manifest, lambda tmp: model.policy.save(str(tmp)))
+        save_policy(out, manifest, lambda tmp: save_sb3_policy(model.policy, tmp))
         pol = SB3Policy(model, name=self.name)
         exact = pol.exact_value(mdp)
         info = {

@@ -42,6 +42,14 @@ def test_bc_reaches_the_optimum_and_reports(tmp_path, demos_dir, mdp1):
     assert (tmp_path / "bc" / "manifest.json").exists()
 
 
+def test_the_same_seed_writes_the_same_policy_file(tmp_path, oracle_demos):
+    """BC's policy.zip, byte for byte: torch.save to a path named the archive inside it after the
+    atomic write's random temporary name, so two runs of one seed wrote different bytes."""
+    for out in ("a", "b"):
+        lfd.train("bc", oracle_demos, out=tmp_path / out, seed=4, eval_episodes=0, n_epochs=2)
+    assert (tmp_path / "a" / "policy.zip").read_bytes() == (tmp_path / "b" / "policy.zip").read_bytes()
+
+
 def test_mce_irl_reaches_95_percent_of_expert(tmp_path, demos_dir, mdp1):
     res = lfd.train("mce-irl", load_demos(demos_dir), out=tmp_path / "mce", eval_episodes=200)
     assert res.evaluation.exact_value >= 0.95 * mdp1.optimal_value
@@ -244,3 +252,4 @@ def test_a_resumed_gail_run_is_the_run_that_was_stopped(tmp_path, oracle_demos, 
     ):
         pa, pb = read(tmp_path / "a" / name), read(tmp_path / "b" / name)
         assert pa.keys() == pb.keys() and all(torch.equal(pa[k], pb[k]) for k in pa), name
+    assert (tmp_path / "a" / "reward_net.pt").read_bytes() == (tmp_path / "b" / "reward_net.pt").read_bytes()

@@ -47,6 +47,10 @@ from lfd.policies import LoadedPolicy, Placed, load, policy_for_env
 log = logging.getLogger(__name__)
 METRICS_FILE = "metrics.json"
 RUN_FILE = "run.json"  # what produced a learner's folder, and which entries it wrote
+#: The key of ``run.json`` that lists the folder's entries when the run started, until the run lists
+#: what it wrote (a journal: a run stopped before it could, killed at once as a pool's worker is,
+#: still tells its outputs apart from what was there before it; :meth:`Learner.train`).
+PRESENT = "present_before"
 CURVE_FILE = "learning_curve.json"  # the learning curve of every learner, one JSON object per point
 Progress = Callable[[int, int], None]
 
@@ -163,7 +167,12 @@ def _read_run_file(p: Path) -> dict | None:
     if p.is_file():
         try:
             d = json.loads(p.read_text(encoding="utf-8"))
-            ok = isinstance(d, dict) and isinstance(d.get("outputs", []), list)
+            ok = (
+                isinstance(d, dict)
+                and isinstance(d.get("outputs", []), list)
+                and isinstance(d.get(PRESENT, []), list)
+                and all(isinstance(n, str) for n in d.get(PRESENT, []))
+            )
             why = None if ok else "not a run record"
         except (OSError, ValueError, RecursionError) as e:  # JSONDecodeError, UnicodeDecodeError too
             why = f"not a run record ({type(e).__name__}: {' '.join(str(e).split())})"
@@ -192,15 +201,28 @@ def read_to_resume(
 
 
 def _record_outputs(out: Path, before: set[str]) -> None:
-    """Add the entries of ``out`` that the run created (not in ``before``) to its ``run.json``."""
+    """Add the entries of ``out`` that the run created (not in ``before``) to its ``run.json``,
+    and drop the journal of what was there before it (:data:`PRESENT`): the list is whole."""
     try:
         stamp = json.loads((out / RUN_FILE).read_text())
         new = set(os.listdir(out)) - before - {RUN_FILE}
     except (OSError, ValueError):
         return
-    if new - set(stamp.get("outputs", [])):
+    if new - set(stamp.get("outputs", [])) or PRESENT in stamp:
         stamp["outputs"] = sorted(set(stamp.get("outputs", [])) | new)
+        stamp.pop(PRESENT, None)
         write_json_atomic(out / RUN_FILE, stamp)
+
+
+def _outputs_of(out: Path, old: dict) -> list:
+    """The entries a run's ``run.json`` (``old``) says it wrote: those it lists and, when it
+    never got to list them (killed: a pool's worker, SIGKILL), every entry that was not in the
+    folder when it started (:data:`PRESENT`)."""
+    listed = list(old.get("outputs", []))
+    if PRESENT not in old:
+        return listed
+    there = set(old[PRESENT]) | {RUN_FILE}
+    return listed + sorted(n for n in os.listdir(out) if n not in there and n not in listed)
 
 
 def setting(default: Any, help: str, **metadata: Any) -> Any:
@@ -431,25 +453,25 @@ class Learner(ABC):
                     "%s: %d recorded failures set aside (it does not learn from them)", self.name, n_failed
                 )
                 demos = demos.without_failures()
-        out, resume = self._claim(Path(out), spec, config, seed, resume, overwrite)
-        before = set(os.listdir(out))
+        out, resume, before = self._claim(Path(out), spec, config, seed, resume, overwrite)
         t0 = time.perf_counter()
         try:
             fitted = self.fit(demos if self.uses_demos else None, spec, config, seed, out, progress, resume)
+            wall = time.perf_counter() - t0
+            ev = (
+                evaluate(fitted.policy, spec, episodes=eval_episodes, seed=10_000 + seed)
+                if eval_episodes
+                else None
+            )
         except BaseException:
-            # An interrupted (or failed) run's checkpoints are its outputs too: a later --overwrite
-            # removes them, so that no other run resumes from them.
+            # An interrupted (or failed) run's checkpoints are its outputs too, in training or in
+            # the evaluation after it: a later --overwrite removes them, so that no other run
+            # resumes from them. (A run killed at once leaves run.json's journal, PRESENT.)
             try:
                 _record_outputs(out, before)
             except Exception:  # a full disk, say: the interrupt (or the error) is what to report
                 log.debug("could not record the outputs of the stopped run in %s", out, exc_info=True)
             raise
-        wall = time.perf_counter() - t0
-        ev = (
-            evaluate(fitted.policy, spec, episodes=eval_episodes, seed=10_000 + seed)
-            if eval_episodes
-            else None
-        )
         res = TrainResult(
             method=self.name,
             env=spec,
@@ -468,7 +490,8 @@ class Learner(ABC):
         return res
 
     def _claim(self, out: Path, spec: EnvSpec, config: Any, seed: int, resume: bool, overwrite: bool):
-        """Check ``out`` (see :meth:`train`) and write its ``run.json``; returns ``(out, resume)``."""
+        """Check ``out`` (see :meth:`train`) and write its ``run.json``, with the journal of the
+        entries that are not this run's (:data:`PRESENT`); returns ``(out, resume, present)``."""
         from automata.atomic import OutputError, check_output_dir
 
         stamp = {
@@ -484,8 +507,9 @@ class Learner(ABC):
         )
         old = _read_run_file(out / RUN_FILE)
         outputs: list[str] = []
+        present: list[str] | None = None  # what was there before this run (and those it resumes)
         if old is not None:
-            same = {k: v for k, v in old.items() if k != "outputs"} == stamp
+            same = {k: v for k, v in old.items() if k not in ("outputs", PRESENT)} == stamp
             if not same and not overwrite:
                 raise OutputError(
                     f"{out}: holds a {old.get('method')} run on {old.get('env')} with seed {old.get('seed')} "
@@ -493,7 +517,7 @@ class Learner(ABC):
                     "choose another --out"
                 )
             if not same:
-                for name in old.get("outputs", []):
+                for name in _outputs_of(out, old):
                     if (
                         not isinstance(name, str)
                         or name in ("", ".", "..", RUN_FILE)
@@ -503,7 +527,7 @@ class Learner(ABC):
                             f"{out / RUN_FILE}: lists {name!r} among its outputs, which is not a file of "
                             f"{out}; not removing anything (remove the folder yourself, or choose another --out)"
                         )
-                for name in old.get("outputs", []):
+                for name in _outputs_of(out, old):
                     target = out / name
                     if target.is_dir() and not target.is_symlink():
                         shutil.rmtree(target)
@@ -512,9 +536,12 @@ class Learner(ABC):
                 resume = False
             else:
                 outputs = list(old.get("outputs", []))
+                present = old.get(PRESENT)  # a run stopped before it listed its outputs: its journal
         out.mkdir(parents=True, exist_ok=True)
-        write_json_atomic(out / RUN_FILE, {**stamp, "outputs": outputs})
-        return out, resume
+        if present is None:
+            present = sorted(n for n in os.listdir(out) if n != RUN_FILE and n not in outputs)
+        write_json_atomic(out / RUN_FILE, {**stamp, "outputs": outputs, PRESENT: present})
+        return out, resume, set(present) | set(outputs)
 
     def load(self, out: str | Path) -> LoadedPolicy:
         """The policy :meth:`train` saved in ``out``, with its manifest."""

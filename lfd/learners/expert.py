@@ -248,7 +248,10 @@ class PPOExpert(Learner):
                     "from it, but not as the stopped run would have gone on",
                     ck[0], state_path.name,
                 )  # fmt: skip
-            if ck[1] > cfg.total_timesteps:
+            # PPO trains whole rollouts: a budget ends at the first multiple of a rollout's steps
+            # at or above it (40,000 steps in rollouts of 2,048 end at 40,960), which is this run's
+            rollout = cfg.n_steps * cfg.n_envs
+            if ck[1] > -(-cfg.total_timesteps // rollout) * rollout:
                 log.warning(
                     "%s holds a checkpoint at %d steps, beyond this run's budget of %d: the "
                     "policy is that checkpoint's (--no-resume trains %d steps from scratch)",

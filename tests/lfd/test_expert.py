@@ -173,12 +173,75 @@ def test_an_interrupted_run_s_checkpoints_go_with_overwrite(tmp_path, monkeypatc
     assert not (out / "checkpoints" / "ppo_30720_steps.zip").exists()
 
 
-def test_resuming_from_a_checkpoint_beyond_the_budget_warns(tmp_path, caplog):
-    """A checkpoint at 2,048 steps and a budget of 1,024: the policy is the checkpoint's, which
-    the run used to report as its own without a word."""
+def test_a_run_stopped_in_its_evaluation_lists_its_outputs(tmp_path, monkeypatch):
+    """Interrupted after training, in the evaluation, a run's run.json listed nothing: the
+    interrupt was caught around the training alone."""
+    import lfd.learners.base as base
+
     out = tmp_path / "e"
-    train_expert(ENV, out, timesteps=2048, checkpoint_every=2048, eval_episodes=0)
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(base, "evaluate", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        train_expert(ENV, out, timesteps=1024, checkpoint_every=1024, eval_episodes=2)
+    stamp = json.loads((out / "run.json").read_text())
+    assert {"checkpoints", "curve.json", "model.zip"} <= set(stamp["outputs"])
+    assert base.PRESENT not in stamp  # the list is whole
+
+
+def test_a_run_killed_at_once_still_tells_its_outputs_apart(tmp_path):
+    """A pool's worker is killed at once (SIGTERM, its default action): nothing in it can list
+    its outputs. run.json's journal of the entries there before the run (PRESENT) tells them
+    apart: `--overwrite` with other settings removes the killed run's checkpoints (it used to
+    leave them, and a later run resumed from them and failed) and keeps the user's notes."""
+    import multiprocessing as mp
+    import os
+    import signal
+
+    import lfd
+    import lfd.learners.expert as expert
+
+    out = tmp_path / "e"
+    lfd.train("expert", None, ENV, seed=2, out=out, eval_episodes=0, total_timesteps=1024)
+    (out / "notes.txt").write_text("mine\n")  # beside a finished run
+
+    def killed():
+        def fit(self, demos, env, config, seed, out, *a, **k):
+            (out / "checkpoints").mkdir(parents=True, exist_ok=True)
+            (out / "checkpoints" / "ppo_30720_steps.zip").write_bytes(b"a checkpoint of seed 0")
+            os.kill(os.getpid(), signal.SIGKILL)
+
+        expert.PPOExpert.fit = fit
+        lfd.train(
+            "expert", None, ENV, seed=0, out=out, eval_episodes=0, overwrite=True, total_timesteps=40_000
+        )
+
+    p = mp.get_context("fork").Process(target=killed)
+    p.start()
+    p.join(60)
+    assert p.exitcode == -signal.SIGKILL
+    stamp = json.loads((out / "run.json").read_text())
+    assert stamp["outputs"] == [] and stamp["present_before"] == ["notes.txt"]
+    lfd.train("expert", None, ENV, seed=1, out=out, eval_episodes=0, overwrite=True, total_timesteps=1024)
+    assert not (out / "checkpoints" / "ppo_30720_steps.zip").exists()
+    assert (out / "notes.txt").read_text() == "mine\n"
+    assert "notes.txt" not in json.loads((out / "run.json").read_text())["outputs"]
+
+
+def test_resuming_from_a_checkpoint_beyond_the_budget_warns(tmp_path, caplog):
+    """A checkpoint at 4,096 steps and a budget of 1,024: the policy is the checkpoint's, which
+    the run used to report as its own without a word. A budget of 3,000 ends at 4,096 (PPO trains
+    whole rollouts, of 16 x 128 steps here): that checkpoint is the budget's own, resumed without
+    a warning (it used to say "beyond this run's budget")."""
+    out = tmp_path / "e"
+    train_expert(ENV, out, timesteps=4096, checkpoint_every=2048, eval_episodes=0)
     with caplog.at_level("WARNING", logger="lfd.learners.expert"):
         m = train_expert(ENV, out, timesteps=1024, checkpoint_every=2048, eval_episodes=0)
-    assert m.env_interactions == 2048
-    assert "a checkpoint at 2048 steps, beyond this run's budget of 1024" in caplog.text
+    assert m.env_interactions == 4096
+    assert "a checkpoint at 4096 steps, beyond this run's budget of 1024" in caplog.text
+    caplog.clear()
+    with caplog.at_level("WARNING", logger="lfd.learners.expert"):
+        m = train_expert(ENV, out, timesteps=3000, checkpoint_every=2048, eval_episodes=0)
+    assert m.env_interactions == 4096 and "beyond" not in caplog.text

@@ -1,7 +1,7 @@
 """Traces, the PDFA type, and passive learners (native ALERGIA and MDI; aalpy's ALERGIA).
 
 Entry points: :func:`learn_pdfa` (one per algorithm through :class:`Algo`,
-``eps="auto"`` for model selection, ``rejected=`` for ``edsm``, ``edsm-hoeffding``, ``dfasat`` and
+``eps="auto"`` for model selection, ``rejected=`` for ``edsm``, ``edsm-hoeffding``, ``edsm-search``, ``dfasat`` and
 ``alergia-negative``, which learn from accepted and rejected traces), :func:`select_eps` (the held-out curve),
 :class:`SmoothedPDFA` / :func:`smoothed_log_prob` (smoothing for scoring),
 :class:`PDFA`, :class:`DFA` and :func:`load_spec` (hand-written specifications),
@@ -12,6 +12,7 @@ from action/output traces, :class:`IOMDP`).
 
 from automata.dfa import DFA, load_spec
 from automata.dfasat import SatConfig
+from automata.edsm_search import SearchConfig
 from automata.fpta import FPTA, build_fpta
 from automata.ioalergia import IOMDP, IOTraceError, learn_io_mdp
 from automata.learn import Algo, default_eps, learn_fpta, learn_pdfa, mc_to_pdfa
@@ -40,6 +41,7 @@ __all__ = [
     "IOTraceError",
     "PDFAError",
     "SatConfig",
+    "SearchConfig",
     "Selection",
     "SmoothedPDFA",
     "Smoothing",

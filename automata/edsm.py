@@ -88,6 +88,25 @@ def edsm_dfa(fpta: FPTA, eps: float | None = None) -> tuple[np.ndarray, np.ndarr
         ``(red, delta)``: ``red[i]``, the tree node of state ``i`` (the root first), and
         ``delta[i, x]`` (``[R, |Sigma|]``), the state reached from ``i`` on symbol ``x`` (-1 if none).
     """
+    red, delta, _ = edsm_run(fpta, eps)
+    return red, delta
+
+
+def edsm_run(
+    fpta: FPTA, eps: float | None = None, choices: Sequence[int] = ()
+) -> tuple[np.ndarray, np.ndarray, bool]:
+    """:func:`edsm_dfa` whose first merge decisions are given (:mod:`automata.edsm_search`).
+
+    Args:
+        fpta, eps: as in :func:`edsm_dfa`.
+        choices: ``choices[t]`` is the rank of the merge made at merge decision ``t`` among the
+            consistent ones (0: EDSM's, the highest score; ties in EDSM's scan order); EDSM's
+            own after them (:func:`automata.kernels.edsm`). Empty: :func:`edsm_dfa`.
+
+    Returns:
+        ``(red, delta, valid)``: as :func:`edsm_dfa`, and ``valid``, False when some decision
+        ``t`` had at most ``choices[t]`` consistent merges (then there is no result).
+    """
     from automata import kernels
 
     K = max(len(fpta.alphabet), 1)
@@ -95,7 +114,13 @@ def edsm_dfa(fpta: FPTA, eps: float | None = None) -> tuple[np.ndarray, np.ndarr
     if eps is not None and (isinstance(eps, bool) or not isinstance(eps, (int, float)) or not 0 < eps <= 2):
         raise ValueError(f"eps must be a number in (0, 2], got {eps!r}")
     log_term = -1.0 if eps is None else math.sqrt(0.5 * math.log(2 / eps))  # eps 2: 0, frequencies equal
-    return kernels.edsm(fpta.first_child, fpta.n_children, fpta.sym, fpta.stops, neg, K, fpta.count, log_term)
+    ch = np.asarray(choices, dtype=np.int64).reshape(-1)
+    if (ch < 0).any():
+        raise ValueError(f"choices are ranks, >= 0; got {ch.min()}")
+    red, delta, valid = kernels.edsm(
+        fpta.first_child, fpta.n_children, fpta.sym, fpta.stops, neg, K, fpta.count, log_term, ch
+    )
+    return red, delta, bool(valid)
 
 
 def edsm(fpta: FPTA, alphabet: Sequence[str] | None = None, eps: float | None = None) -> PDFA:

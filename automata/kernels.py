@@ -803,7 +803,7 @@ def _edsm_fold_h(r, b, p, x, C, lab, stack, log_c, log_l, commit, cnt, stp, ec, 
 
 
 @njit(cache=True, nogil=True)
-def edsm(first_child, n_children, sym, stops, neg, K, count, log_term):
+def edsm(first_child, n_children, sym, stops, neg, K, count, log_term, choices):
     """Blue-fringe evidence-driven state merging on a labelled prefix tree (:mod:`automata.edsm`).
 
     ``log_term < 0``: plain EDSM (:func:`_edsm_fold`). ``log_term >= 0``: ``edsm-hoeffding``
@@ -812,8 +812,16 @@ def edsm(first_child, n_children, sym, stops, neg, K, count, log_term):
     counts (``count[n]``: accepted traces through node ``n``), and the score adds, for every pair
     the test passed, the smaller of the two counts.
 
-    Returns ``(red, delta)``: the red node ids in the order they turned red (the root first) and
-    ``delta[i, x]``, the index in ``red`` of state ``i``'s ``x``-successor (-1 if none)."""
+    ``choices`` (``[D]``, for :mod:`automata.edsm_search`): at merge decision ``t < D`` (rounds
+    that end in a merge, not in a promotion, counted from 0), the merge made is the
+    ``choices[t]``-th best consistent one (0: EDSM's own; candidates ranked by score, highest
+    first, ties in the scan's order: blue states in prefix order, then red states in the order
+    they turned red); an empty array is plain EDSM, at no extra cost.
+
+    Returns ``(red, delta, valid)``: the red node ids in the order they turned red (the root
+    first), ``delta[i, x]``, the index in ``red`` of state ``i``'s ``x``-successor (-1 if none),
+    and ``valid``, False when a decision ``t`` had ``choices[t]`` or fewer candidates (the run
+    stops there, and ``red`` and ``delta`` are not a result)."""
     M = first_child.shape[0]
     use_h = log_term >= 0
     # edsm-hoeffding's counts of the merged automaton: traces arriving, ending, taking each edge
@@ -848,6 +856,10 @@ def edsm(first_child, n_children, sym, stops, neg, K, count, log_term):
     R = 1
     seen = np.full(M, -1, dtype=np.int64)
     blues = np.empty((M, 3), dtype=np.int64)
+    D = choices.shape[0]
+    n_merges = 0
+    valid = True
+    cand = np.empty((M * 4 + 16 if D > 0 else 1, 5), dtype=np.int64)
     it = 0
     while True:
         it += 1
@@ -871,6 +883,8 @@ def edsm(first_child, n_children, sym, stops, neg, K, count, log_term):
         best_p = -1
         best_x = -1
         promoted = False
+        deviate = n_merges < D and choices[n_merges] > 0
+        n_cand = 0
         for k in range(nb):
             b = blues[order[k], 0]
             p = blues[order[k], 1]
@@ -900,6 +914,17 @@ def edsm(first_child, n_children, sym, stops, neg, K, count, log_term):
                     s = _edsm_fold(red[i], b, p, y, C, lab, K, stack, log_c, log_l, False)
                 if s > b_best:
                     b_best = s
+                if deviate and s >= 0:
+                    if n_cand == cand.shape[0]:
+                        grown = np.empty((2 * n_cand, 5), dtype=np.int64)
+                        grown[:n_cand] = cand
+                        cand = grown
+                    cand[n_cand, 0] = s
+                    cand[n_cand, 1] = b
+                    cand[n_cand, 2] = red[i]
+                    cand[n_cand, 3] = p
+                    cand[n_cand, 4] = y
+                    n_cand += 1
                 if s > best:
                     best = s
                     best_b = b
@@ -913,6 +938,18 @@ def edsm(first_child, n_children, sym, stops, neg, K, count, log_term):
                 promoted = True
                 break
         if not promoted:
+            if deviate:
+                # the choices[n_merges]-th best merge (score descending, then the scan's order)
+                rank = np.argsort(-cand[:n_cand, 0], kind="mergesort")
+                if choices[n_merges] >= n_cand:
+                    valid = False
+                    break
+                j = rank[choices[n_merges]]
+                best_b = cand[j, 1]
+                best_r = cand[j, 2]
+                best_p = cand[j, 3]
+                best_x = cand[j, 4]
+            n_merges += 1
             if use_h:
                 _edsm_fold_h(
                     best_r,
@@ -943,4 +980,4 @@ def edsm(first_child, n_children, sym, stops, neg, K, count, log_term):
             c = C[red[i], y]
             if c >= 0:
                 delta[i, y] = index[c]
-    return red[:R].copy(), delta
+    return red[:R].copy(), delta, valid

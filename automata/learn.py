@@ -51,6 +51,12 @@ Learners (:class:`Algo`):
   ``edsm``'s time; on the gridworld's demonstrations the Hoeffding test keeps ALERGIA's states
   (the demonstrations' lengths) where ``edsm`` learns two (README, "Accepted and rejected traces"). With ``eps="auto"``, ALERGIA's held-out curve on the
   accepted traces chooses it, as for ``alergia-negative``.
+* ``edsm-search``: ``edsm-hoeffding`` (``eps``, default 0.05, or ``auto``) with a local search
+  over its merge decisions for a DFA with fewer states (:mod:`automata.edsm_search`; Bugalho
+  and Oliveira, Pattern Recognition 2005): every run of the search is an EDSM run, so every
+  rejected training trace has probability 0. Its bounds are ``search``
+  (:class:`automata.edsm_search.SearchConfig`: at most 300 runs of EDSM by default), and it costs
+  up to that many times ``edsm-hoeffding``'s time (README, "Accepted and rejected traces").
 * ``dfasat``: exact identification (:mod:`automata.dfasat`; Heule and Verwer, ICGI 2010):
   the *smallest* DFA consistent with the accepted and rejected traces, found by a SAT
   solver on a growing part of the prefix tree, with the accepted traces' frequencies on
@@ -59,7 +65,7 @@ Learners (:class:`Algo`):
   traces"). No parameter either; its search's bounds are ``sat``
   (:class:`automata.dfasat.SatConfig`), such as a larger conflict budget.
 
-The learners other than ``alergia-negative``, ``edsm``, ``edsm-hoeffding`` and ``dfasat`` refuse rejected
+The learners other than ``alergia-negative``, ``edsm``, ``edsm-hoeffding``, ``edsm-search`` and ``dfasat`` refuse rejected
 traces rather than ignore them.
 
 ``eps="auto"`` chooses the parameter by k-fold held-out log-likelihood on the
@@ -86,6 +92,7 @@ import numpy as np
 from automata.alergia import alergia
 from automata.dfasat import SatConfig, dfasat
 from automata.edsm import edsm
+from automata.edsm_search import SearchConfig, edsm_search
 from automata.fpta import FPTA, build_fpta
 from automata.mdi import mdi
 from automata.pdfa import PDFA
@@ -106,12 +113,21 @@ class Algo(str, Enum):
     alergia_negative = "alergia-negative"
     edsm = "edsm"
     edsm_hoeffding = "edsm-hoeffding"
+    edsm_search = "edsm-search"
     dfasat = "dfasat"
 
 
-NATIVE = (Algo.alergia, Algo.mdi, Algo.alergia_negative, Algo.edsm, Algo.edsm_hoeffding, Algo.dfasat)
+NATIVE = (
+    Algo.alergia,
+    Algo.mdi,
+    Algo.alergia_negative,
+    Algo.edsm,
+    Algo.edsm_hoeffding,
+    Algo.edsm_search,
+    Algo.dfasat,
+)
 #: The learners that use rejected traces.
-NEGATIVE = (Algo.alergia_negative, Algo.edsm, Algo.edsm_hoeffding, Algo.dfasat)
+NEGATIVE = (Algo.alergia_negative, Algo.edsm, Algo.edsm_hoeffding, Algo.edsm_search, Algo.dfasat)
 #: Their names, for messages.
 NEGATIVE_NAMES = ", ".join(a.value for a in NEGATIVE[:-1]) + " or " + NEGATIVE[-1].value
 #: The learners without a parameter (``eps`` must be None; :func:`default_eps` gives them 0).
@@ -224,16 +240,18 @@ def learn_fpta(
     alphabet: Sequence[str] | None = None,
     max_states: int | None = None,
     sat: SatConfig | None = None,
+    search: SearchConfig | None = None,
 ) -> PDFA:
-    """A native learner (``alergia``, ``mdi``, ``alergia-negative``, ``edsm``, ``edsm-hoeffding`` or ``dfasat``) on an
-    already built prefix tree.
+    """A native learner (``alergia``, ``mdi``, ``alergia-negative``, ``edsm``, ``edsm-hoeffding``,
+    ``edsm-search`` or ``dfasat``) on an already built prefix tree.
 
-    ``eps`` and ``sat`` as in :func:`learn_pdfa` (``eps`` None: :func:`default_eps`);
+    ``eps``, ``sat`` and ``search`` as in :func:`learn_pdfa` (``eps`` None: :func:`default_eps`);
     ``max_states`` raises :class:`~automata.merging.TooManyStates` beyond that many states. A tree
     with rejected traces (``build_fpta(traces, rejected)``) needs one of :data:`NEGATIVE`.
     """
     algo = Algo(algo)
     _check_sat(algo, sat)
+    _check_search(algo, search)
     eps = check_eps(algo, default_eps(algo, fpta.n_traces) if eps is None else eps)
     if fpta.rejected is not None and algo not in NEGATIVE:
         raise ValueError(
@@ -244,6 +262,8 @@ def learn_fpta(
         return edsm(fpta, alphabet=alphabet)
     if algo is Algo.edsm_hoeffding:
         return edsm(fpta, alphabet=alphabet, eps=eps)
+    if algo is Algo.edsm_search:
+        return edsm_search(fpta, alphabet=alphabet, eps=eps, config=search)
     if algo is Algo.dfasat:
         return dfasat(fpta, alphabet=alphabet, config=sat)
     if algo in (Algo.alergia, Algo.alergia_negative):
@@ -255,10 +275,10 @@ def learn_fpta(
 
 def curve_algo(algo: Algo | str) -> Algo:
     """The learner whose held-out curve on the accepted traces chooses ``algo``'s ``eps="auto"``:
-    ALERGIA's for ``alergia-negative`` and ``edsm-hoeffding``, whose ``eps`` is ALERGIA's
-    (held-out accepted traces cannot score the rejected ones), else ``algo`` itself."""
+    ALERGIA's for ``alergia-negative``, ``edsm-hoeffding`` and ``edsm-search``, whose ``eps`` is
+    ALERGIA's (held-out accepted traces cannot score the rejected ones), else ``algo`` itself."""
     algo = Algo(algo)
-    return Algo.alergia if algo in (Algo.alergia_negative, Algo.edsm_hoeffding) else algo
+    return Algo.alergia if algo in (Algo.alergia_negative, Algo.edsm_hoeffding, Algo.edsm_search) else algo
 
 
 def resolve_eps(traces: Sequence[Sequence[str]], algo: Algo | str, eps: float | str | None) -> float:
@@ -295,6 +315,7 @@ def learn_pdfa(
     alphabet: Sequence[str] | None = None,
     rejected: Iterable[Sequence[str]] | None = None,
     sat: SatConfig | None = None,
+    search: SearchConfig | None = None,
 ) -> PDFA:
     """Learn a PDFA from traces (lists of symbols).
 
@@ -307,7 +328,7 @@ def learn_pdfa(
             5-fold (fewer for fewer than 5 traces) held-out log-likelihood on
             ``traces`` with :func:`automata.select.select_eps` (its default grid
             and smoothing; for ``alergia-negative``, ALERGIA's curve on the accepted
-            traces, and for ``edsm-hoeffding``); with a single trace nothing can be held out and the default is
+            traces, and for ``edsm-hoeffding`` and ``edsm-search``); with a single trace nothing can be held out and the default is
             used (with a warning). A numeric string is read as a number.
         alphabet: the PDFA's alphabet (default: the symbols seen, in accepted and
             rejected traces). Symbols given here but never seen get probability 0
@@ -318,9 +339,12 @@ def learn_pdfa(
             ``ValueError``.
         sat: ``dfasat``'s search bounds (:class:`automata.dfasat.SatConfig`; None: its
             defaults, 20,000 conflicts per solver call); ``ValueError`` for the other learners.
+        search: ``edsm-search``'s bounds (:class:`automata.edsm_search.SearchConfig`; None: its
+            defaults, at most 300 runs of EDSM); ``ValueError`` for the other learners.
     """
     algo = Algo(algo)
     _check_sat(algo, sat)
+    _check_search(algo, search)
     traces = [t if isinstance(t, list) else list(t) for t in traces]
     rejected = [t if isinstance(t, list) else list(t) for t in (rejected or [])]
     if not traces:
@@ -344,7 +368,7 @@ def learn_pdfa(
             missing = set(fpta.alphabet) - set(alphabet)
             if missing:
                 raise ValueError(f"traces use symbols outside the given alphabet: {sorted(missing)}")
-        pdfa = learn_fpta(fpta, algo, eps, alphabet, sat=sat)
+        pdfa = learn_fpta(fpta, algo, eps, alphabet, sat=sat, search=search)
         if rejected:
             _check_rejected(pdfa, rejected)
         log.info(
@@ -375,6 +399,15 @@ def _check_sat(algo: Algo, sat: SatConfig | None) -> None:
         raise ValueError(f"sat (the SAT solver's bounds) is for dfasat, not {algo.value}")
     if not isinstance(sat, SatConfig):
         raise ValueError(f"sat must be an automata.dfasat.SatConfig, got {sat!r}")
+
+
+def _check_search(algo: Algo, search: SearchConfig | None) -> None:
+    if search is None:
+        return
+    if algo is not Algo.edsm_search:
+        raise ValueError(f"search (the search's bounds) is for edsm-search, not {algo.value}")
+    if not isinstance(search, SearchConfig):
+        raise ValueError(f"search must be an automata.SearchConfig, got {search!r}")
 
 
 def _check_rejected(pdfa: PDFA, rejected: list[list[str]]) -> None:

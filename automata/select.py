@@ -185,8 +185,8 @@ def select_eps(
         k: folds, ``2 <= k <= len(traces)``.
         seed: seeds the fold assignment (same seed, same result).
         algo: the learner (:class:`~automata.learn.Algo`); native learners build
-            one prefix tree per fold for the whole grid. For ``alergia-negative`` and
-            ``edsm-hoeffding``, whose ``eps`` is ALERGIA's and which :func:`learn_pdfa` gives
+            one prefix tree per fold for the whole grid. For ``alergia-negative``,
+            ``edsm-hoeffding`` and ``edsm-search``, whose ``eps`` is ALERGIA's and which :func:`learn_pdfa` gives
             ALERGIA's choice with ``eps="auto"``, it is ALERGIA's curve
             (:func:`~automata.learn.curve_algo`; the result's ``algo`` says ``alergia``).
         smoothing: how held-out folds are scored (default :class:`~automata.smoothing.Smoothing`).

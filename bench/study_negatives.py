@@ -10,6 +10,10 @@ these learners on the same data, side by side:
   evidence-driven state merging, :mod:`automata.edsm`);
 * ``edsm-hoeffding``: the same with ``algo="edsm-hoeffding"`` (``eps = 0.05``): EDSM whose merges
   must also pass ALERGIA's Hoeffding test and whose evidence counts the accepted traces merged;
+* ``edsm-search``: ``edsm-hoeffding`` (``eps = 0.05``) with the local search over its merge
+  decisions for a smaller DFA (:mod:`automata.edsm_search`, its default bounds: at most 300 runs
+  of EDSM), called through :func:`automata.edsm_search.edsm_search_dfa` to record its runs, its
+  EDSM's own size (``greedy_states``, the states of its PDFA) and whether the budget ran out (``exhausted``);
 * ``dfasat``: the smallest consistent DFA by SAT (:mod:`automata.dfasat`; the same as
   ``learn_pdfa(..., "dfasat", rejected=...)``, called through :func:`automata.dfasat.dfasat_dfa`
   to record whether it was proved the smallest, ``exact``, or the conflict budget ran out and it
@@ -31,7 +35,9 @@ the traces cover (``covered``: ``ceiling_support >= 0.99``) and those of them me
 
 Writes ``runs/issue19/study_negatives.csv`` and ``.json``; prints the table. Run:
 ``.venv/bin/python bench/study_negatives.py`` (``--n-train 1000 --seeds 0`` for a quick look; ``--learners edsm edsm-hoeffding`` runs only those and
-writes ``study_negatives-edsm-edsm-hoeffding.csv`` and ``.json``).
+writes ``study_negatives-edsm-edsm-hoeffding.csv`` and ``.json``; ``--max-states 20`` leaves out the
+50-state targets and adds ``-upto20`` to the files' names, ``--min-states 50`` keeps only them and
+adds ``-from50``).
 
 ``--gridworld`` runs item 4 instead (:func:`gridworld`): synthesis on DistShift1 from 100
 demonstrations of the exact optimal policy (seed 0) and ``F`` failures of the same policy with 30%
@@ -67,7 +73,16 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from labelled import LabelledSpec, ceiling, dfa_accepts, make_problem, pdfa_accepts, rates, rival, rpni_data
 
 OUT = Path("runs/issue19")
-LEARNERS = ("edsm", "edsm-hoeffding", "dfasat", "alergia-negative", "rpni", "aalpy-edsm", "alergia")
+LEARNERS = (
+    "edsm",
+    "edsm-hoeffding",
+    "edsm-search",
+    "dfasat",
+    "alergia-negative",
+    "rpni",
+    "aalpy-edsm",
+    "alergia",
+)
 
 #: (kind, states, symbols, sparsity)
 SHAPES = (
@@ -99,6 +114,7 @@ def run_one(
     from automata import build_fpta, learn_pdfa
     from automata.dfasat import dfasat_dfa
     from automata.edsm import pdfa_on_dfa
+    from automata.edsm_search import edsm_search_dfa
 
     prob = make_problem(spec, n_train, n_test)
     acc, rej = prob.train_accepted, prob.train_rejected
@@ -123,7 +139,7 @@ def run_one(
         m = f(*args, **kw)
         return m, time.perf_counter() - t
 
-    learned, own, sat = [], {}, None
+    learned, own, sat, found = [], {}, None, None
     for name in learners:
         if name in ("edsm", "edsm-hoeffding"):
             m, secs = timed(learn_pdfa, acc, name, rejected=rej)  # edsm-hoeffding: eps 0.05
@@ -136,6 +152,15 @@ def run_one(
                 return pdfa_on_dfa(fpta, sat.delta)
 
             m, secs = timed(smallest)
+        elif name == "edsm-search":
+
+            def searched():
+                nonlocal found
+                fpta = build_fpta(acc, rej)
+                found = edsm_search_dfa(fpta, 0.05)
+                return pdfa_on_dfa(fpta, found.delta)
+
+            m, secs = timed(searched)
         elif name == "alergia-negative":
             m, secs = timed(learn_pdfa, acc, "alergia-negative", eps=0.05, rejected=rej)
         elif name == "alergia":
@@ -170,6 +195,9 @@ def run_one(
                 "check": r["accepted_rate"] >= 0.99 and r["rejected_rate"] >= 0.99,
                 "train_rejected_all_zero": train_rej_ok,
                 "exact": sat.exact if name == "dfasat" and sat is not None else None,
+                "search_runs": found.runs if name == "edsm-search" and found is not None else None,
+                "greedy_states": found.greedy_states if name == "edsm-search" and found is not None else None,
+                "exhausted": found.exhausted if name == "edsm-search" and found is not None else None,
                 "seconds": round(secs, 3),
             }
         )
@@ -177,11 +205,21 @@ def run_one(
 
 
 def main(
-    n_trains=(1000, 10_000), seeds=(0, 1, 2), aalpy_edsm: bool = False, out: Path = OUT, learners=LEARNERS
+    n_trains=(1000, 10_000),
+    seeds=(0, 1, 2),
+    aalpy_edsm: bool = False,
+    out: Path = OUT,
+    learners=LEARNERS,
+    max_states: int | None = None,
+    min_states: int | None = None,
 ) -> dict:
     rows = []
     for n_train in n_trains:
         for spec in suite(seeds):
+            if max_states is not None and spec.n_states > max_states:
+                continue
+            if min_states is not None and spec.n_states < min_states:
+                continue
             for r in run_one(spec, n_train, aalpy_edsm=aalpy_edsm, learners=learners):
                 rows.append(r)
                 print(
@@ -196,6 +234,10 @@ def main(
         raise SystemExit("no rows: aalpy-edsm runs only with --aalpy-edsm, on targets of at most 20 states")
     # a subset of the learners writes its own files, beside the full study's
     stem = "study_negatives" if tuple(learners) == LEARNERS else "study_negatives-" + "-".join(learners)
+    if max_states is not None:
+        stem += f"-upto{max_states}"
+    if min_states is not None:
+        stem += f"-from{min_states}"
     out.mkdir(parents=True, exist_ok=True)
     with open(out / f"{stem}.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
@@ -452,6 +494,12 @@ if __name__ == "__main__":
         default=list(LEARNERS),
         help="the learners to run (default all)",
     )
+    ap.add_argument(
+        "--max-states", type=int, default=None, help="only the targets of at most this many states"
+    )
+    ap.add_argument(
+        "--min-states", type=int, default=None, help="only the targets of at least this many states"
+    )
     ap.add_argument("--out", default=str(OUT), help="the folder of the csv and json")
     ap.add_argument("--gridworld", action="store_true", help="item 4 on DistShift3a instead")
     ap.add_argument("--compare", action="store_true", help="item 4 in the comparison, with 50 failures")
@@ -487,4 +535,12 @@ if __name__ == "__main__":
     elif a.gridworld:
         gridworld(eps_values=tuple(e if e == "auto" else float(e) for e in a.eps), out=Path(a.out))
     else:
-        main(tuple(a.n_train), tuple(a.seeds), a.aalpy_edsm, Path(a.out), tuple(a.learners))
+        main(
+            tuple(a.n_train),
+            tuple(a.seeds),
+            a.aalpy_edsm,
+            Path(a.out),
+            tuple(a.learners),
+            a.max_states,
+            a.min_states,
+        )

@@ -78,9 +78,9 @@ def learn(
         None,
         "--eps",
         help="the learner's parameter: ALERGIA's Hoeffding confidence (smaller merges more; default "
-        "0.05; edsm-hoeffding's too), MDI's alpha (default 2/n) (edsm and dfasat have none); or auto "
-        "(every learner with a parameter): chosen by 5-fold held-out likelihood of the accepted traces "
-        "(by ALERGIA's curve for alergia-negative and edsm-hoeffding)",
+        "0.05; edsm-hoeffding's and edsm-search's too), MDI's alpha (default 2/n) (edsm and dfasat have "
+        "none); or auto (every learner with a parameter): chosen by 5-fold held-out likelihood of the "
+        "accepted traces (by ALERGIA's curve for alergia-negative, edsm-hoeffding and edsm-search)",
     ),
     out: Path = typer.Option(..., "--out", help="the learned PDFA (JSON)"),
     dot: Path | None = typer.Option(
@@ -93,6 +93,12 @@ def learn(
         "--conflicts",
         help="dfasat only: the SAT solver's conflict budget per call (default 20000); when it runs "
         "out, dfasat returns EDSM's DFA and warns",
+    ),
+    runs: int | None = typer.Option(
+        None,
+        "--runs",
+        help="edsm-search only: the most runs of EDSM its search makes (default 300; 1 is "
+        "edsm-hoeffding alone)",
     ),
     json_: bool = typer.Option(False, "--json"),
 ) -> None:
@@ -121,6 +127,16 @@ def learn(
         if conflicts is not None and not 1 <= conflicts <= MAX_CONFLICTS:
             fail(f"--conflicts must be in 1..{MAX_CONFLICTS}, got {conflicts}")
         sat = SatConfig() if conflicts is None else SatConfig(conflicts=conflicts)
+    search = None
+    if runs is not None and algo is not Algo.edsm_search:
+        fail(f"--runs is edsm-search's budget; --algo {algo.value} has none")
+    if algo is Algo.edsm_search:
+        from automata import SearchConfig
+        from automata.edsm_search import MAX_RUNS
+
+        if runs is not None and not 1 <= runs <= MAX_RUNS:
+            fail(f"--runs must be in 1..{MAX_RUNS}, got {runs}")
+        search = SearchConfig() if runs is None else SearchConfig(runs=runs)
     eps_value = _eps_or_fail(eps)  # checked before the file is read, so it is the one error line
     if eps_value is not None and algo in PARAMETERLESS:
         fail(f"--eps: {algo.value} has no parameter; --eps is for the learners that have one")
@@ -161,13 +177,18 @@ def learn(
                 f"--holdout {holdout} holds out all {k} accepted traces of {traces}; none is left to learn from"
             )
     from automata.dfasat import recorded
+    from automata.edsm_search import recorded as searched
 
     t0 = time.perf_counter()
     try:
         # the number learned with (what auto chose), reported; edsm and dfasat have none
-        with recorded() as sat_runs, ends_at_once():  # nothing is written while it learns
+        with (
+            recorded() as sat_runs,
+            searched() as searches,
+            ends_at_once(),
+        ):  # nothing is written while it learns
             chosen = eps_value if algo in PARAMETERLESS else resolve_eps(data, algo, eps_value)
-            A = learn_pdfa(data, algo=algo, eps=chosen, rejected=negatives, sat=sat)
+            A = learn_pdfa(data, algo=algo, eps=chosen, rejected=negatives, sat=sat, search=search)
     except ValueError as e:
         fail(f"{traces}: {e}")
     secs = time.perf_counter() - t0
@@ -186,6 +207,12 @@ def learn(
         # ran out and it is EDSM's; None for the other learners
         "dfasat_exact": sat_runs[-1].exact if sat_runs else None,
         "dfasat_lower_bound": sat_runs[-1].lower_bound if sat_runs else None,
+        # edsm-search: its budget, the runs it made, the states of EDSM's own PDFA and whether the
+        # budget ran out (False: no neighbour was smaller); None for the other learners
+        "search_budget": search.runs if search else None,
+        "search_runs": searches[-1].runs if searches else None,
+        "search_greedy_states": searches[-1].greedy_states if searches else None,
+        "search_exhausted": searches[-1].exhausted if searches else None,
         "learn_seconds": secs,
         **summary(A, 3),
     }
@@ -209,6 +236,13 @@ def learn(
             if sat_runs[-1].exact
             else f"dfasat: not proved the smallest (the budget of {sat.conflicts} conflict"
             f"{'s' if sat.conflicts != 1 else ''} per call ran out): EDSM's DFA"
+        )
+    if searches:
+        s = searches[-1]
+        typer.echo(
+            f"edsm-search: {s.states} states, EDSM's own {s.greedy_states}, in {s.runs} run"
+            f"{'s' if s.runs != 1 else ''} of EDSM"
+            + (" (the budget ran out)" if s.exhausted else " (no neighbour was smaller)")
         )
     if held:
         typer.echo(

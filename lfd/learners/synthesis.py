@@ -157,8 +157,8 @@ class SynthesisConfig:
         "accepted",
         "accepted: the demonstrations that reached the goal (a run that slid into lava is a rejected "
         "trace, not a specification); all: every demonstration; both: the ones that reached the goal "
-        "as accepted traces and the others as rejected ones (algo alergia-negative, edsm, edsm-hoeffding or "
-        "dfasat)",
+        "as accepted traces and the others as rejected ones (algo alergia-negative, edsm, edsm-hoeffding, "
+        "edsm-search or dfasat)",
     )
     stutter: float = setting(
         0.0,

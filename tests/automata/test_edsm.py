@@ -17,9 +17,13 @@ from automata.edsm import edsm_dfa
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
 
 
-def reference(accepted, rejected, eps=None):
+def reference(accepted, rejected, eps=None, choices=()):
     """Blue-fringe EDSM written plainly (nodes are prefixes; every candidate merge is made on a
-    deep copy): returns ``(red prefixes in the order they turned red, delta as {(i, x): j})``.
+    deep copy): returns ``(red prefixes in the order they turned red, delta as {(i, x): j})``, or
+    None when a decision ``t`` has at most ``choices[t]`` consistent merges.
+
+    ``choices[t]``: merge decision ``t`` makes the ``choices[t]``-th best consistent merge (by
+    score, highest first; ties in the scan's order) instead of the best (automata.edsm_search).
 
     With ``eps``, ``edsm-hoeffding``: every state also holds the accepted traces that arrive
     (``n``), end (``f``) and take each symbol (``e``), added up as states fold; a folded pair
@@ -84,7 +88,7 @@ def reference(accepted, rejected, eps=None):
         return score
 
     A = (kids, label, {"n": arrive, "f": end, "e": take})
-    red = [()]
+    red, decision = [()], 0
     while True:
         blues = []
         for r in red:
@@ -95,18 +99,21 @@ def reference(accepted, rejected, eps=None):
         if not blues:
             break
         blues.sort(key=lambda t: key[t[0]])
-        best, promoted = None, False
+        candidates, promoted = [], False
         for b, p, y in blues:
             scores = [merge(copy.deepcopy(A), r, b, p, y) for r in red]
             if all(s is None for s in scores):
                 red.append(b)
                 promoted = True
                 break
-            for r, s in zip(red, scores):
-                if s is not None and (best is None or s > best[0]):
-                    best = (s, r, b, p, y)
+            candidates += [(s, r, b, p, y) for r, s in zip(red, scores) if s is not None]
         if not promoted:
-            _, r, b, p, y = best
+            rank = choices[decision] if decision < len(choices) else 0
+            if rank >= len(candidates):
+                return None
+            # sorted() is stable: equal scores keep the scan's order
+            _, r, b, p, y = sorted(candidates, key=lambda c: -c[0])[rank]
+            decision += 1
             merge(A, r, b, p, y)
     index = {q: i for i, q in enumerate(red)}
     delta = {(i, xi[y]): index[c] for i, q in enumerate(red) for y, c in A[0][q].items()}
@@ -144,7 +151,7 @@ def test_kernel_is_the_reference(seed, eps):
     assert got == ref_delta
 
 
-@pytest.mark.parametrize("algo", ["edsm", "edsm-hoeffding", "dfasat"])
+@pytest.mark.parametrize("algo", ["edsm", "edsm-hoeffding", "edsm-search", "dfasat"])
 @pytest.mark.parametrize("seed", range(40))
 def test_rejected_training_traces_get_probability_zero(seed, algo):
     acc, rej = random_labelled(seed)

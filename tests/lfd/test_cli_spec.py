@@ -292,6 +292,72 @@ def test_conflicts_sets_dfasats_budget_and_says_when_it_runs_out(tmp_path):
         assert not out2.exists()
 
 
+def test_runs_sets_edsm_searchs_budget_and_reports_the_search(tmp_path):
+    """--algo edsm-search on the 20-state target of the known-target study (seed 1): --json
+    reports the budget, the runs made (at most the budget), the size of EDSM's own DFA and whether
+    the budget ran out; the PDFA is the library's with that budget. --runs with another learner,
+    or out of range, is one error line and writes nothing."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+    from labelled import make_problem
+    from study_negatives import suite
+
+    from automata import PDFA, SearchConfig, isomorphic, learn_pdfa
+
+    p = make_problem({s.name: s for s in suite()}["dfa-20x4-s1"], n_train=1000)
+    f = tmp_path / "t.abbadingo"
+    rows = [(1, t) for t in p.train_accepted] + [(0, t) for t in p.train_rejected]
+    f.write_text(f"{len(rows)} 4\n" + "".join(" ".join([str(a), str(len(t)), *t]) + "\n" for a, t in rows))
+    greedy = learn_pdfa(p.train_accepted, "edsm-hoeffding", rejected=p.train_rejected).n_states
+    for budget in (1, 40):
+        out = tmp_path / f"s{budget}.json"
+        r = runner.invoke(
+            app,
+            [
+                "spec",
+                "learn",
+                str(f),
+                "--algo",
+                "edsm-search",
+                "--runs",
+                str(budget),
+                "--out",
+                str(out),
+                "--json",
+            ],
+        )
+        assert r.exit_code == 0, r.output
+        info = json.loads(r.stdout)
+        assert info["search_budget"] == budget and 1 <= info["search_runs"] <= budget
+        assert info["search_greedy_states"] == greedy and info["search_exhausted"] is True
+        want = learn_pdfa(
+            p.train_accepted, "edsm-search", rejected=p.train_rejected, search=SearchConfig(runs=budget)
+        )
+        assert isomorphic(PDFA.load(out), want)
+    r = runner.invoke(
+        app, ["spec", "learn", str(f), "--algo", "edsm-search", "--out", str(tmp_path / "d.json")]
+    )
+    assert r.exit_code == 0 and "edsm-search:" in r.stdout and f"EDSM's own {greedy}" in r.stdout, r.output
+    r = runner.invoke(
+        app, ["spec", "learn", str(f), "--algo", "edsm", "--out", str(tmp_path / "e.json"), "--json"]
+    )
+    assert json.loads(r.stdout)["search_runs"] is None
+    for algo, budget, needle in (
+        ("edsm-hoeffding", "5", "--algo edsm-hoeffding has none"),
+        ("edsm-search", "0", "must be in 1..1000000000"),
+        ("edsm-search", str(10**10), "must be in 1..1000000000"),
+    ):
+        out2 = tmp_path / f"{algo}{budget}.json"
+        r = runner.invoke(
+            app, ["spec", "learn", str(f), "--algo", algo, "--runs", budget, "--out", str(out2)]
+        )
+        lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+        assert r.exit_code == 2 and len(lines) == 1 and needle in lines[0], r.stderr
+        assert not out2.exists()
+
+
 @pytest.mark.parametrize("algo", ["edsm", "dfasat"])
 def test_select_refuses_learners_without_a_parameter(tmp_path, algo):
     p = tmp_path / "t.abbadingo"

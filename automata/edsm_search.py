@@ -1,0 +1,187 @@
+"""EDSM with search: a local search over EDSM's merge decisions for a smaller consistent DFA.
+
+M. Bugalho and A. L. Oliveira, "Inference of regular languages using state merging algorithms
+with search", Pattern Recognition 38(9), 2005: how well a state-merging result generalises is
+highly correlated with its number of states, and searching the tree of possible merges, instead
+of committing EDSM's greedy choice at every step (Lang, Pearlmutter and Price, ICGI 1998;
+:mod:`automata.edsm`), finds smaller DFAs that generalise better. This module searches that tree
+locally, with EDSM itself (by default ``edsm-hoeffding``'s, ``eps = 0.05``) as the move.
+
+**A run and its choices.** A run of EDSM is fixed by its merge decisions (the rounds that end in a
+merge rather than in turning a blue state red). A *choice sequence* ``c_0 c_1 ... c_{n-1}`` makes
+decision ``t < n`` take the ``c_t``-th best consistent merge (0 is EDSM's own, the highest score;
+ties in EDSM's scan order) and EDSM's own afterwards (:func:`automata.edsm.edsm_run`). The empty
+sequence is EDSM's run.
+
+**The search** (steepest descent on the number of states). A DFA's size here is the number of
+its states that accepted traces reach: the states of its PDFA (:func:`automata.edsm.pdfa_on_dfa`
+drops the others, which only rejected traces reach). The current sequence starts empty. Each step
+runs, to the end, every neighbour ``s[:t] + [a]`` of the current ``s``, for decisions ``t <
+depth`` and ranks ``1 <= a < width``, in that order (``t`` first); the neighbour whose DFA is the
+smallest (the first of them in that order) becomes current if it is smaller than the current
+one's. (Counting every state of the DFA instead, the search met the check on the same targets
+of up to 20 states but one: on ``dfa-20x4-s0`` it went from EDSM's 41 states to 25, whose PDFA,
+25 states, scored 0.991 / 0.990, where counting the PDFA's states gives 22, 1.000 / 1.000.) The search stops when no neighbour is smaller, or when ``runs`` runs of EDSM have
+been made (a count, so the result does not depend on the machine's speed). The result is the
+current DFA. Every run is an EDSM run, whose merges are all consistent, so the DFA is consistent
+with every trace: as with ``edsm``, every rejected training trace gets probability 0 and every
+accepted one more than 0.
+
+**Cost.** At most ``runs`` times EDSM's time (each neighbour is a whole run; nothing is shared
+between runs). On the study's 20-state DFA targets one ``edsm-hoeffding`` run takes 0.02 to 0.05
+s from 1,000 traces of each label, and on its 50-state ones about 4 s (README, "Accepted and
+rejected traces", for what the search gains and costs on the known targets).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from contextvars import ContextVar
+from dataclasses import dataclass
+
+import numpy as np
+
+from automata.edsm import edsm_run, pdfa_on_dfa, run_tree
+from automata.fpta import FPTA
+from automata.pdfa import PDFA
+
+log = logging.getLogger(__name__)
+
+#: The largest budget of runs (:class:`SearchConfig`).
+MAX_RUNS = 10**9
+
+#: The lists that :func:`recorded` opened (innermost last), in this context.
+_RECORDERS: ContextVar[tuple[list, ...]] = ContextVar("edsm_search_recorders", default=())
+
+
+@dataclass(frozen=True)
+class SearchConfig:
+    """The bounds of :func:`edsm_search` (module docstring).
+
+    Attributes:
+        width: the ranks tried at a decision: ``1 .. width - 1`` besides EDSM's own (>= 2).
+        depth: the first merge decisions of the current run where another rank is tried (>= 1).
+        runs: the most runs of EDSM the search makes, the first (EDSM's own) included (1 to
+            :data:`MAX_RUNS`; 1 is EDSM alone).
+    """
+
+    width: int = 3
+    depth: int = 40
+    runs: int = 300
+
+    def __post_init__(self) -> None:
+        for name, low in (("width", 2), ("depth", 1), ("runs", 1)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not low <= v <= MAX_RUNS:
+                raise ValueError(f"SearchConfig.{name} must be an integer in {low}..{MAX_RUNS}, got {v!r}")
+
+
+@dataclass(frozen=True)
+class SearchResult:
+    """What :func:`edsm_search_dfa` found.
+
+    Attributes:
+        delta: ``[R, |Sigma|]``, the DFA (state 0 initial, -1 for no transition).
+        states: its size: the states that accepted traces reach (:func:`live_states`).
+        choices: the choice sequence of its run (module docstring; empty: EDSM's own DFA).
+        greedy_states: the size of EDSM's own DFA (:func:`live_states`).
+        runs: the runs of EDSM made.
+        exhausted: True when the search stopped because ``runs`` ran out, False when no neighbour
+            was smaller.
+    """
+
+    delta: np.ndarray
+    states: int
+    choices: tuple[int, ...]
+    greedy_states: int
+    runs: int
+    exhausted: bool
+
+
+def live_states(fpta: FPTA, delta: np.ndarray) -> int:
+    """The number of states of the DFA ``delta`` that accepted traces reach (the initial state
+    included): the states of its PDFA (:func:`automata.edsm.pdfa_on_dfa`)."""
+    state = run_tree(fpta, delta)
+    return int(np.unique(np.concatenate([[0], state[fpta.count > 0]])).size)
+
+
+@contextmanager
+def recorded() -> Iterator[list[SearchResult]]:
+    """Collect the :class:`SearchResult` of every :func:`edsm_search_dfa` call made inside the
+    block, in order, for a caller of ``learn_pdfa(..., "edsm-search")``, which returns only the
+    PDFA (as :func:`automata.dfasat.recorded`). Blocks nest; the record is per context."""
+    found: list[SearchResult] = []
+    token = _RECORDERS.set((*_RECORDERS.get(), found))
+    try:
+        yield found
+    finally:
+        _RECORDERS.reset(token)
+
+
+def edsm_search_dfa(fpta: FPTA, eps: float | None = 0.05, config: SearchConfig | None = None) -> SearchResult:
+    """The DFA of the search (module docstring) on a labelled prefix tree.
+
+    Args:
+        fpta: from ``build_fpta(accepted, rejected)``.
+        eps: the EDSM of the runs: a number in ``(0, 2]`` for ``edsm-hoeffding``'s (default 0.05),
+            None for plain ``edsm``.
+        config: the bounds (:class:`SearchConfig`; default ``SearchConfig()``).
+
+    The result is also added to every open :func:`recorded` list.
+    """
+    result = _search(fpta, eps, config)
+    for found in _RECORDERS.get():
+        found.append(result)
+    return result
+
+
+def _search(fpta: FPTA, eps: float | None, config: SearchConfig | None) -> SearchResult:
+    cfg = config or SearchConfig()
+    if not isinstance(cfg, SearchConfig):
+        raise ValueError(f"config must be an automata.SearchConfig, got {cfg!r}")
+    _, delta, _ = edsm_run(fpta, eps)
+    best, current, runs = delta, (), 1
+    greedy = size = live_states(fpta, delta)
+    exhausted = False
+    while True:
+        step = None  # (states, choices, delta) of the smallest neighbour so far
+        for t in range(cfg.depth):
+            for a in range(1, cfg.width):
+                if runs >= cfg.runs:
+                    exhausted = True
+                    break
+                choices = (*current[:t], *(0,) * (t - len(current)), a)
+                _, d, valid = edsm_run(fpta, eps, choices)
+                runs += 1
+                if not valid:
+                    continue
+                n = live_states(fpta, d)
+                if n < (step[0] if step else size):
+                    step = (n, choices, d)
+            if exhausted:
+                break
+        if step is not None:  # also when the budget ran out part-way: it is a smaller DFA
+            size, current, best = step
+        if step is None or exhausted:
+            break
+    log.info(
+        "edsm-search: %d states (EDSM's own %d) in %d runs%s",
+        size,
+        greedy,
+        runs,
+        ", the budget spent" if exhausted else "",
+    )
+    return SearchResult(best, size, tuple(int(c) for c in current), greedy, runs, exhausted)
+
+
+def edsm_search(
+    fpta: FPTA,
+    alphabet: Sequence[str] | None = None,
+    eps: float | None = 0.05,
+    config: SearchConfig | None = None,
+) -> PDFA:
+    """The PDFA of :func:`edsm_search_dfa`'s DFA with the accepted traces' frequencies
+    (:func:`automata.edsm.pdfa_on_dfa`)."""
+    return pdfa_on_dfa(fpta, edsm_search_dfa(fpta, eps, config).delta, alphabet)

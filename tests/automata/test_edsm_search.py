@@ -1,0 +1,138 @@
+"""edsm-search (automata.edsm_search): the kernel's merge choices against the plain reference, the
+search's descent checked on its neighbours, the guarantee on rejected traces, and a known target
+where EDSM's greedy merges miss the issue's check and the search meets it."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from automata import SearchConfig, build_fpta, learn_pdfa
+from automata.edsm import edsm_dfa, edsm_run, pdfa_on_dfa
+from automata.edsm_search import edsm_search_dfa, live_states, recorded
+from tests.automata.test_edsm import random_labelled, reference
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+
+
+def _as_dict(delta):
+    return {
+        (i, x): int(delta[i, x])
+        for i in range(delta.shape[0])
+        for x in range(delta.shape[1])
+        if delta[i, x] >= 0
+    }
+
+
+@pytest.mark.parametrize(("seed", "eps"), [(s, e) for e in (None, 0.05) for s in range(30)])
+def test_kernel_choices_are_the_reference(seed, eps):
+    """Random choice sequences (ranks 0 to 3, one to four decisions): the compiled kernel's run
+    is the plain reference's, and both say when a rank has no merge."""
+    acc, rej = random_labelled(seed)
+    f = build_fpta(acc, rej)
+    rng = np.random.default_rng(1000 + seed)
+    for _ in range(4):
+        choices = [int(c) for c in rng.integers(0, 4, size=int(rng.integers(1, 5)))]
+        red, delta, valid = edsm_run(f, eps, choices)
+        ref = reference(acc, rej, eps, choices)
+        assert valid is (ref is not None), choices
+        if valid:
+            ref_red, ref_delta = ref
+            assert [tuple(f.prefix(int(n))) for n in red] == ref_red, choices
+            assert _as_dict(delta) == ref_delta, choices
+
+
+@pytest.mark.parametrize("eps", [None, 0.05])
+def test_rank_zero_is_edsm(eps):
+    acc, rej = random_labelled(7)
+    f = build_fpta(acc, rej)
+    _, d = edsm_dfa(f, eps)
+    for choices in ((), (0,), (0, 0, 0, 0, 0, 0)):
+        _, d2, valid = edsm_run(f, eps, choices)
+        assert valid and np.array_equal(d, d2)
+    with pytest.raises(ValueError, match="ranks"):
+        edsm_run(f, eps, (0, -1))
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_the_search_descends_to_a_dfa_no_neighbour_improves(seed):
+    """Small bounds (width 3, depth 4): the result is its choices' run, it has at most EDSM's
+    states (those accepted traces reach: its PDFA's), it is consistent with every trace, and when
+    the budget did not run out no neighbour of its choices (every rank 1..2 at every decision
+    0..3, EDSM's own after) is smaller."""
+    acc, rej = random_labelled(seed)
+    f = build_fpta(acc, rej)
+    cfg = SearchConfig(width=3, depth=4, runs=10_000)
+    r = edsm_search_dfa(f, 0.05, cfg)
+    _, greedy = edsm_dfa(f, 0.05)
+    assert r.greedy_states == live_states(f, greedy) == pdfa_on_dfa(f, greedy).n_states
+    assert r.states == live_states(f, r.delta) == pdfa_on_dfa(f, r.delta).n_states <= r.greedy_states
+    _, again, valid = edsm_run(f, 0.05, r.choices)
+    assert valid and np.array_equal(again, r.delta)
+    assert not r.exhausted
+    for t in range(cfg.depth):
+        for a in range(1, cfg.width):
+            choices = (*r.choices[:t], *(0,) * (t - len(r.choices)), a)
+            _, d, ok = edsm_run(f, 0.05, choices)
+            assert not ok or live_states(f, d) >= r.states, choices
+    A = pdfa_on_dfa(f, r.delta)
+    assert np.isneginf(A.log_prob(rej)).all() and np.isfinite(A.log_prob(acc)).all()
+
+
+def test_the_budget_bounds_the_runs_and_one_run_is_edsm_hoeffding():
+    acc, rej = random_labelled(3)
+    f = build_fpta(acc, rej)
+    for budget in (1, 2, 5):
+        r = edsm_search_dfa(f, 0.05, SearchConfig(runs=budget))
+        assert r.runs <= budget
+    one = learn_pdfa(acc, "edsm-search", rejected=rej, search=SearchConfig(runs=1))
+    h = learn_pdfa(acc, "edsm-hoeffding", rejected=rej)
+    assert np.array_equal(one.delta, h.delta) and np.array_equal(one.P, h.P) and np.array_equal(one.F, h.F)
+    r = edsm_search_dfa(f, 0.05, SearchConfig(runs=1))
+    assert r.exhausted and r.runs == 1 and r.choices == ()
+
+
+def test_same_data_same_result_and_bad_input():
+    acc, rej = random_labelled(5)
+    a, b = (learn_pdfa(acc, "edsm-search", rejected=rej) for _ in range(2))
+    assert np.array_equal(a.delta, b.delta) and np.array_equal(a.P, b.P) and np.array_equal(a.F, b.F)
+    for bad in ({"width": 1}, {"depth": 0}, {"runs": 0}, {"runs": True}, {"runs": 2.0}, {"runs": 10**10}):
+        with pytest.raises(ValueError, match="SearchConfig"):
+            SearchConfig(**bad)
+    with pytest.raises(ValueError, match="for edsm-search, not edsm-hoeffding"):
+        learn_pdfa(acc, "edsm-hoeffding", rejected=rej, search=SearchConfig())
+    with pytest.raises(ValueError, match="SearchConfig"):
+        learn_pdfa(acc, "edsm-search", rejected=rej, search={"runs": 3})
+    for bad in (0, 2.5):
+        with pytest.raises(ValueError, match=r"\(0, 2\]"):
+            learn_pdfa(acc, "edsm-search", eps=bad, rejected=rej)
+
+
+def test_recorded_collects_each_search():
+    acc, rej = random_labelled(2)
+    with recorded() as outer:
+        learn_pdfa(acc, "edsm-search", rejected=rej)
+        with recorded() as inner:
+            learn_pdfa(acc, "edsm-search", rejected=rej, search=SearchConfig(runs=1))
+    assert len(outer) == 2 and len(inner) == 1 and inner[0] is outer[1] and inner[0].runs == 1
+
+
+@pytest.mark.slow
+def test_the_search_meets_the_check_where_edsm_hoeffding_misses_it():
+    """The study's 20-state DFA target (seed 2) from 1,000 traces of each label: edsm-hoeffding's
+    greedy merges give more states than the target's and miss the issue's check; the search
+    finds a smaller DFA that meets it, with every rejected training trace at probability 0."""
+    from labelled import make_problem, pdfa_accepts, rates
+    from study_negatives import suite
+
+    p = make_problem({s.name: s for s in suite()}["dfa-20x4-s2"], n_train=1000)
+    met, states = {}, {}
+    for algo in ("edsm-hoeffding", "edsm-search"):
+        A = learn_pdfa(p.train_accepted, algo, rejected=p.train_rejected)
+        r = rates(pdfa_accepts(A, p.test_accepted), pdfa_accepts(A, p.test_rejected))
+        met[algo] = r["accepted_rate"] >= 0.99 and r["rejected_rate"] >= 0.99
+        states[algo] = A.n_states
+        assert not pdfa_accepts(A, p.train_rejected).any()
+    assert met == {"edsm-hoeffding": False, "edsm-search": True}
+    assert states["edsm-search"] < states["edsm-hoeffding"]

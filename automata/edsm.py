@@ -88,24 +88,26 @@ def edsm_dfa(fpta: FPTA, eps: float | None = None) -> tuple[np.ndarray, np.ndarr
         ``(red, delta)``: ``red[i]``, the tree node of state ``i`` (the root first), and
         ``delta[i, x]`` (``[R, |Sigma|]``), the state reached from ``i`` on symbol ``x`` (-1 if none).
     """
-    red, delta, _ = edsm_run(fpta, eps)
+    red, delta, _, _ = edsm_run(fpta, eps)
     return red, delta
 
 
 def edsm_run(
     fpta: FPTA, eps: float | None = None, choices: Sequence[int] = ()
-) -> tuple[np.ndarray, np.ndarray, bool]:
+) -> tuple[np.ndarray, np.ndarray, bool, int]:
     """:func:`edsm_dfa` whose first merge decisions are given (:mod:`automata.edsm_search`).
 
     Args:
         fpta, eps: as in :func:`edsm_dfa`.
         choices: ``choices[t]`` is the rank of the merge made at merge decision ``t`` among the
             consistent ones (0: EDSM's, the highest score; ties in EDSM's scan order); EDSM's
-            own after them (:func:`automata.kernels.edsm`). Empty: :func:`edsm_dfa`.
+            own after them (:func:`automata.kernels.edsm`). Empty: :func:`edsm_dfa`. Choices
+            beyond the run's last decision are not used.
 
     Returns:
-        ``(red, delta, valid)``: as :func:`edsm_dfa`, and ``valid``, False when some decision
-        ``t`` had at most ``choices[t]`` consistent merges (then there is no result).
+        ``(red, delta, valid, n_merges)``: as :func:`edsm_dfa`; ``valid``, False when some
+        decision ``t`` had at most ``choices[t]`` consistent merges (then there is no result);
+        and ``n_merges``, the number of the run's merge decisions.
     """
     from automata import kernels
 
@@ -117,10 +119,10 @@ def edsm_run(
     ch = np.asarray(choices, dtype=np.int64).reshape(-1)
     if (ch < 0).any():
         raise ValueError(f"choices are ranks, >= 0; got {ch.min()}")
-    red, delta, valid = kernels.edsm(
+    red, delta, valid, n_merges = kernels.edsm(
         fpta.first_child, fpta.n_children, fpta.sym, fpta.stops, neg, K, fpta.count, log_term, ch
     )
-    return red, delta, bool(valid)
+    return red, delta, bool(valid), int(n_merges)
 
 
 def edsm(fpta: FPTA, alphabet: Sequence[str] | None = None, eps: float | None = None) -> PDFA:

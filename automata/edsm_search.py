@@ -17,11 +17,12 @@ sequence is EDSM's run.
 its states that accepted traces reach: the states of its PDFA (:func:`automata.edsm.pdfa_on_dfa`
 drops the others, which only rejected traces reach). The current sequence starts empty. Each step
 runs, to the end, every neighbour ``s[:t] + [a]`` of the current ``s``, for decisions ``t <
-depth`` and ranks ``1 <= a < width``, in that order (``t`` first); the neighbour whose DFA is the
+depth`` that the current run makes and ranks ``1 <= a < width``, in that order (``t`` first;
+``s`` itself is not run again); the neighbour whose DFA is the
 smallest (the first of them in that order) becomes current if it is smaller than the current
 one's. (Counting every state of the DFA instead, the search met the check on the same targets
 of up to 20 states but one: on ``dfa-20x4-s0`` it went from EDSM's 41 states to 25, whose PDFA,
-25 states, scored 0.991 / 0.990, where counting the PDFA's states gives 22, 1.000 / 1.000.) The search stops when no neighbour is smaller, or when ``runs`` runs of EDSM have
+25 states, scored 0.991 / 0.990, where counting the PDFA's states gives 22, 1.000 / 1.000.) The search stops when no neighbour is smaller (or the PDFA has one state), or when ``runs`` runs of EDSM have
 been made (a count, so the result does not depend on the machine's speed). The result is the
 current DFA. Every run is an EDSM run, whose merges are all consistent, so the DFA is consistent
 with every trace: as with ``edsm``, every rejected training trace gets probability 0 and every
@@ -141,29 +142,33 @@ def _search(fpta: FPTA, eps: float | None, config: SearchConfig | None) -> Searc
     cfg = config or SearchConfig()
     if not isinstance(cfg, SearchConfig):
         raise ValueError(f"config must be an automata.SearchConfig, got {cfg!r}")
-    _, delta, _ = edsm_run(fpta, eps)
+    _, delta, _, merges = edsm_run(fpta, eps)
     best, current, runs = delta, (), 1
     greedy = size = live_states(fpta, delta)
     exhausted = False
-    while True:
-        step = None  # (states, choices, delta) of the smallest neighbour so far
-        for t in range(cfg.depth):
+    while size > 1:  # one state cannot get smaller
+        step = None  # (states, choices, delta, merges) of the smallest neighbour so far
+        # a decision the current run does not make has no other rank to try, and the current
+        # sequence with its own last rank is the current run: neither is run
+        for t in range(min(cfg.depth, merges)):
             for a in range(1, cfg.width):
+                if t == len(current) - 1 and a == current[-1]:
+                    continue
                 if runs >= cfg.runs:
                     exhausted = True
                     break
                 choices = (*current[:t], *(0,) * (t - len(current)), a)
-                _, d, valid = edsm_run(fpta, eps, choices)
+                _, d, valid, m = edsm_run(fpta, eps, choices)
                 runs += 1
                 if not valid:
                     continue
                 n = live_states(fpta, d)
                 if n < (step[0] if step else size):
-                    step = (n, choices, d)
+                    step = (n, choices, d, m)
             if exhausted:
                 break
         if step is not None:  # also when the budget ran out part-way: it is a smaller DFA
-            size, current, best = step
+            size, current, best, merges = step
         if step is None or exhausted:
             break
     log.info(

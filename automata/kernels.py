@@ -816,12 +816,14 @@ def edsm(first_child, n_children, sym, stops, neg, K, count, log_term, choices):
     that end in a merge, not in a promotion, counted from 0), the merge made is the
     ``choices[t]``-th best consistent one (0: EDSM's own; candidates ranked by score, highest
     first, ties in the scan's order: blue states in prefix order, then red states in the order
-    they turned red); an empty array is plain EDSM, at no extra cost.
+    they turned red); an empty array is plain EDSM, at no extra cost. Choices beyond the run's
+    last decision are not used.
 
-    Returns ``(red, delta, valid)``: the red node ids in the order they turned red (the root
-    first), ``delta[i, x]``, the index in ``red`` of state ``i``'s ``x``-successor (-1 if none),
-    and ``valid``, False when a decision ``t`` had ``choices[t]`` or fewer candidates (the run
-    stops there, and ``red`` and ``delta`` are not a result)."""
+    Returns ``(red, delta, valid, n_merges)``: the red node ids in the order they turned red (the
+    root first), ``delta[i, x]``, the index in ``red`` of state ``i``'s ``x``-successor (-1 if
+    none), ``valid``, False when a decision ``t`` had ``choices[t]`` or fewer candidates (the run
+    stops there, and ``red`` and ``delta`` are not a result), and ``n_merges``, the run's merge
+    decisions."""
     M = first_child.shape[0]
     use_h = log_term >= 0
     # edsm-hoeffding's counts of the merged automaton: traces arriving, ending, taking each edge
@@ -980,4 +982,4 @@ def edsm(first_child, n_children, sym, stops, neg, K, count, log_term, choices):
             c = C[red[i], y]
             if c >= 0:
                 delta[i, y] = index[c]
-    return red[:R].copy(), delta, valid
+    return red[:R].copy(), delta, valid, n_merges

@@ -231,7 +231,10 @@ def main(
                     flush=True,
                 )
     if not rows:
-        raise SystemExit("no rows: aalpy-edsm runs only with --aalpy-edsm, on targets of at most 20 states")
+        raise SystemExit(
+            "no rows: no target has the sizes asked for (--min-states, --max-states), or only aalpy-edsm "
+            "was asked for, which runs only with --aalpy-edsm, on targets of at most 20 states"
+        )
     # a subset of the learners writes its own files, beside the full study's
     stem = "study_negatives" if tuple(learners) == LEARNERS else "study_negatives-" + "-".join(learners)
     if max_states is not None:

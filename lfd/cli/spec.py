@@ -464,7 +464,7 @@ def select(
 ) -> None:
     """The held-out curve that `--eps auto` chooses from: k-fold held-out log-likelihood per
     symbol of the accepted traces, for every value of the learner's grid (on these traces only;
-    ALERGIA's curve for alergia-negative and edsm-hoeffding)."""
+    ALERGIA's curve for alergia-negative, edsm-hoeffding and edsm-search)."""
     from automata import select_eps
 
     if algo in PARAMETERLESS:
@@ -475,7 +475,9 @@ def select(
         fail(f"{traces}: {len(data)} accepted traces are fewer than --k {k} folds")
     with ends_at_once():  # nothing is written while it learns
         sel = select_eps(data, k=k, seed=seed, algo=algo)
-    curve = sel.algo  # the learner scored: ALERGIA for alergia-negative and edsm-hoeffding, as --eps auto
+    curve = (
+        sel.algo
+    )  # the learner scored: ALERGIA for alergia-negative, edsm-hoeffding and edsm-search, as --eps auto
     d = {**sel.to_dict(), "algo": algo.value, "curve": curve.value}  # curve: the learner scored
     if json_:
         emit_json(d)

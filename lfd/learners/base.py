@@ -170,15 +170,23 @@ def _read_run_file(p: Path) -> dict | None:
             ok = (
                 isinstance(d, dict)
                 and isinstance(d.get("outputs", []), list)
+                and all(isinstance(n, str) for n in d.get("outputs", []))
                 and isinstance(d.get(PRESENT, []), list)
-                and all(isinstance(n, str) for n in d.get(PRESENT, []))
             )
             why = None if ok else "not a run record"
+            bad = [n for n in d.get(PRESENT, []) if not _entry_name(n)] if ok else []
+            if bad:  # names outside the folder: every entry of it would count as the run's
+                why = f"lists {bad[0]!r} among the entries there before the run, which is not a name in {p.parent}"
         except (OSError, ValueError, RecursionError) as e:  # JSONDecodeError, UnicodeDecodeError too
             why = f"not a run record ({type(e).__name__}: {' '.join(str(e).split())})"
     if why is not None:
         raise OutputError(f"{p}: {why}; not writing into {p.parent} (remove it, or choose another --out)")
     return d
+
+
+def _entry_name(name: Any) -> bool:
+    """Whether ``name`` is a plain name of an entry of a run's folder (not ``run.json``)."""
+    return isinstance(name, str) and name not in ("", ".", "..", RUN_FILE) and Path(name).name == name
 
 
 def read_to_resume(
@@ -414,7 +422,9 @@ class Learner(ABC):
         ``out`` may be new, empty, or hold an earlier run of this learner with the same env,
         seed and settings (:meth:`stamp`), which it continues (``resume``) or replaces. A
         folder with another run is refused unless ``overwrite``, which first removes what
-        that run wrote (listed in ``run.json``) and nothing else.
+        that run wrote (listed in ``run.json``) and nothing else; for a run that was killed before
+        it could list them, every entry that was not there when it started (``run.json``'s
+        :data:`PRESENT`), which includes a file put there after it was killed.
 
         Demonstrations on several layouts (:mod:`lfd.demos`) go to learners with
         ``multi_layout`` (BC, GAIL, synthesis); ``env`` must be one of their layouts: the one the
@@ -491,7 +501,9 @@ class Learner(ABC):
 
     def _claim(self, out: Path, spec: EnvSpec, config: Any, seed: int, resume: bool, overwrite: bool):
         """Check ``out`` (see :meth:`train`) and write its ``run.json``, with the journal of the
-        entries that are not this run's (:data:`PRESENT`); returns ``(out, resume, present)``."""
+        entries that are not this run's (:data:`PRESENT`); returns ``(out, resume, known)``:
+        ``known``, the entries there before this run and those an earlier run of it listed (the
+        run's new entries are the others)."""
         from automata.atomic import OutputError, check_output_dir
 
         stamp = {
@@ -518,11 +530,7 @@ class Learner(ABC):
                 )
             if not same:
                 for name in _outputs_of(out, old):
-                    if (
-                        not isinstance(name, str)
-                        or name in ("", ".", "..", RUN_FILE)
-                        or Path(name).name != name
-                    ):
+                    if not _entry_name(name):
                         raise OutputError(
                             f"{out / RUN_FILE}: lists {name!r} among its outputs, which is not a file of "
                             f"{out}; not removing anything (remove the folder yourself, or choose another --out)"

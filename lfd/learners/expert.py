@@ -249,7 +249,8 @@ class PPOExpert(Learner):
                     ck[0], state_path.name,
                 )  # fmt: skip
             # PPO trains whole rollouts: a budget ends at the first multiple of a rollout's steps
-            # at or above it (40,000 steps in rollouts of 2,048 end at 40,960), which is this run's
+            # at or above it (40,000 steps in rollouts of 2,048 end at 40,960), and a checkpoint
+            # there is this budget's own
             rollout = cfg.n_steps * cfg.n_envs
             if ck[1] > -(-cfg.total_timesteps // rollout) * rollout:
                 log.warning(

@@ -17,13 +17,14 @@ from automata.edsm import edsm_dfa
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
 
 
-def reference(accepted, rejected, eps=None, choices=()):
+def reference(accepted, rejected, eps=None, choices=(), stats=None):
     """Blue-fringe EDSM written plainly (nodes are prefixes; every candidate merge is made on a
     deep copy): returns ``(red prefixes in the order they turned red, delta as {(i, x): j})``, or
     None when a decision ``t`` has at most ``choices[t]`` consistent merges.
 
     ``choices[t]``: merge decision ``t`` makes the ``choices[t]``-th best consistent merge (by
     score, highest first; ties in the scan's order) instead of the best (automata.edsm_search).
+    ``stats``, a dict: gets ``"merges"``, the run's merge decisions.
 
     With ``eps``, ``edsm-hoeffding``: every state also holds the accepted traces that arrive
     (``n``), end (``f``) and take each symbol (``e``), added up as states fold; a folded pair
@@ -117,6 +118,8 @@ def reference(accepted, rejected, eps=None, choices=()):
             merge(A, r, b, p, y)
     index = {q: i for i, q in enumerate(red)}
     delta = {(i, xi[y]): index[c] for i, q in enumerate(red) for y, c in A[0][q].items()}
+    if stats is not None:
+        stats["merges"] = decision
     return red, delta
 
 

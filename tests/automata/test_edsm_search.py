@@ -28,19 +28,22 @@ def _as_dict(delta):
 @pytest.mark.parametrize(("seed", "eps"), [(s, e) for e in (None, 0.05) for s in range(30)])
 def test_kernel_choices_are_the_reference(seed, eps):
     """Random choice sequences (ranks 0 to 3, one to four decisions): the compiled kernel's run
-    is the plain reference's, and both say when a rank has no merge."""
+    is the plain reference's, with as many merge decisions, and both say when a rank has no
+    merge."""
     acc, rej = random_labelled(seed)
     f = build_fpta(acc, rej)
     rng = np.random.default_rng(1000 + seed)
     for _ in range(4):
         choices = [int(c) for c in rng.integers(0, 4, size=int(rng.integers(1, 5)))]
-        red, delta, valid = edsm_run(f, eps, choices)
-        ref = reference(acc, rej, eps, choices)
+        red, delta, valid, merges = edsm_run(f, eps, choices)
+        stats = {}
+        ref = reference(acc, rej, eps, choices, stats)
         assert valid is (ref is not None), choices
         if valid:
             ref_red, ref_delta = ref
             assert [tuple(f.prefix(int(n))) for n in red] == ref_red, choices
             assert _as_dict(delta) == ref_delta, choices
+            assert merges == stats["merges"], choices
 
 
 @pytest.mark.parametrize("eps", [None, 0.05])
@@ -48,8 +51,10 @@ def test_rank_zero_is_edsm(eps):
     acc, rej = random_labelled(7)
     f = build_fpta(acc, rej)
     _, d = edsm_dfa(f, eps)
-    for choices in ((), (0,), (0, 0, 0, 0, 0, 0)):
-        _, d2, valid = edsm_run(f, eps, choices)
+    n = edsm_run(f, eps)[3]
+    # ranks beyond the run's last decision are not used
+    for choices in ((), (0,), (0, 0, 0, 0, 0, 0), (0,) * n + (1,)):
+        _, d2, valid, _ = edsm_run(f, eps, choices)
         assert valid and np.array_equal(d, d2)
     with pytest.raises(ValueError, match="ranks"):
         edsm_run(f, eps, (0, -1))
@@ -68,13 +73,13 @@ def test_the_search_descends_to_a_dfa_no_neighbour_improves(seed):
     _, greedy = edsm_dfa(f, 0.05)
     assert r.greedy_states == live_states(f, greedy) == pdfa_on_dfa(f, greedy).n_states
     assert r.states == live_states(f, r.delta) == pdfa_on_dfa(f, r.delta).n_states <= r.greedy_states
-    _, again, valid = edsm_run(f, 0.05, r.choices)
+    _, again, valid, _ = edsm_run(f, 0.05, r.choices)
     assert valid and np.array_equal(again, r.delta)
     assert not r.exhausted
     for t in range(cfg.depth):
         for a in range(1, cfg.width):
             choices = (*r.choices[:t], *(0,) * (t - len(r.choices)), a)
-            _, d, ok = edsm_run(f, 0.05, choices)
+            _, d, ok, _ = edsm_run(f, 0.05, choices)
             assert not ok or live_states(f, d) >= r.states, choices
     A = pdfa_on_dfa(f, r.delta)
     assert np.isneginf(A.log_prob(rej)).all() and np.isfinite(A.log_prob(acc)).all()
@@ -91,6 +96,19 @@ def test_the_budget_bounds_the_runs_and_one_run_is_edsm_hoeffding():
     assert np.array_equal(one.delta, h.delta) and np.array_equal(one.P, h.P) and np.array_equal(one.F, h.F)
     r = edsm_search_dfa(f, 0.05, SearchConfig(runs=1))
     assert r.exhausted and r.runs == 1 and r.choices == ()
+
+
+def test_no_run_is_made_twice():
+    """Neighbours at decisions the current run does not make, and the current sequence itself,
+    are the current run: the search does not spend its budget on them (it ran 81 runs on a
+    one-state result). Nothing is smaller than one state: no search then."""
+    acc = [["a", "b"], ["b"], ["a", "a", "b"]]
+    f = build_fpta(acc, [["a"], ["b", "a"]])
+    r = edsm_search_dfa(f, 0.05, SearchConfig(runs=1000))
+    merges = edsm_run(f, 0.05)[3]
+    assert 1 <= r.runs <= 1 + merges * 2 and not r.exhausted
+    one = edsm_search_dfa(build_fpta(acc), 0.05, SearchConfig(runs=1000))
+    assert one.states == 1 and one.runs == 1
 
 
 def test_same_data_same_result_and_bad_input():

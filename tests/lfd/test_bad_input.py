@@ -570,7 +570,20 @@ def test_overwrite_removes_only_the_run_s_own_files(work, tmp_path):
         r = run("imitate", "synthesis-reach", work / "demos", "--out", out, "--eps", "0.2", "--overwrite")
         one_error_line(r, f"lists {bad!r} among its outputs, which is not a file of")
         assert (tmp_path / "precious.txt").exists() and (out / "policy.json").exists()
-    for junk in ("{junk", "[1, 2]"):
+    # the journal of a run killed before it listed its outputs: names outside the folder would make
+    # every entry of it the run's (the user's notes too)
+    (out / "notes.txt").write_text("mine\n")
+    for bad in (["../x"], ["a/b"], [".."], ["run.json"]):
+        (out / "run.json").write_text(json.dumps({**stamp, "present_before": bad}))
+        r = run("imitate", "synthesis-reach", work / "demos", "--out", out, "--eps", "0.2", "--overwrite")
+        one_error_line(r, f"lists {bad[0]!r} among the entries there before the run, which is not a name in")
+        assert (out / "notes.txt").exists() and (out / "policy.json").exists()
+    for junk in (
+        "{junk",
+        "[1, 2]",
+        json.dumps({**stamp, "outputs": [["x"]]}),
+        json.dumps({**stamp, "present_before": "x"}),
+    ):
         (out / "run.json").write_text(junk)
         one_error_line(
             run("imitate", "synthesis-reach", work / "demos", "--out", out), "run.json: not a run record"

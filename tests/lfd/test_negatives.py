@@ -110,7 +110,7 @@ def test_stuttered_spec_learns_from_the_failures_too(tmp_path, oracle_demos, ora
     assert np.isfinite(spec.log_prob(oracle_demos.labels)).all()
 
 
-@pytest.mark.parametrize("algo", ["alergia-negative", "edsm", "edsm-hoeffding"])
+@pytest.mark.parametrize("algo", ["alergia-negative", "edsm", "edsm-hoeffding", "edsm-search"])
 def test_stutter_refuses_a_rejected_trace_that_collapses_to_an_accepted_one(algo):
     """With stutter, ``empty atGoal`` (rejected) and ``empty empty atGoal`` (accepted) are one
     collapsed trace: the error names both, instead of learn_pdfa's "labelled both ways"."""
@@ -151,7 +151,7 @@ def test_eps_with_a_learner_that_has_none_is_an_error(tmp_path, eps):
         with pytest.raises(ValueError, match=f"algo {algo} has no parameter"):
             SynthesisConfig(algo=algo, learn_from="both", eps=eps)
         assert SynthesisConfig(algo=algo, learn_from="both").eps == EPS_DEFAULT
-    for algo in ("alergia-negative", "edsm-hoeffding"):  # theirs is ALERGIA's
+    for algo in ("alergia-negative", "edsm-hoeffding", "edsm-search"):  # theirs is ALERGIA's
         assert SynthesisConfig(algo=algo, learn_from="both", eps=eps).eps == (eps if eps == "auto" else 0.3)
     out = tmp_path / "c"
     for only in ([], ["--method", "bc"]):  # checked even where the method named by --set does not run

@@ -74,9 +74,7 @@ from __future__ import annotations
 import itertools
 import logging
 import math
-from collections.abc import Iterator
-from contextlib import contextmanager
-from contextvars import ContextVar
+from contextlib import AbstractContextManager
 from dataclasses import dataclass
 
 import numpy as np
@@ -84,6 +82,7 @@ import numpy as np
 from automata.edsm import edsm_dfa, pdfa_on_dfa, run_tree
 from automata.fpta import FPTA
 from automata.pdfa import PDFA
+from automata.recording import Recorder
 
 log = logging.getLogger(__name__)
 
@@ -94,8 +93,8 @@ MAX_CONFLICTS = 2**63 - 1
 #: :func:`consistent_dfas`'s default ``renamings``.
 RENAMINGS = 24
 
-#: The lists that :func:`recorded` opened (innermost last), in this context.
-_RECORDERS: ContextVar[tuple[list, ...]] = ContextVar("dfasat_recorders", default=())
+#: The results :func:`recorded` collects.
+_RECORDER: Recorder[SatResult] = Recorder("dfasat_recorders")
 
 
 @dataclass(frozen=True)
@@ -521,8 +520,7 @@ def consistent_dfas(
         enc.close()
 
 
-@contextmanager
-def recorded() -> Iterator[list[SatResult]]:
+def recorded() -> AbstractContextManager[list[SatResult]]:
     """Collect the :class:`SatResult` of every :func:`dfasat_dfa` call made inside the block, in
     order, so that a caller of ``learn_pdfa(..., "dfasat")``, which returns only the PDFA, can tell
     a proved smallest DFA from EDSM's fallback (``exact``)::
@@ -532,12 +530,7 @@ def recorded() -> Iterator[list[SatResult]]:
         proved = found[-1].exact
 
     Blocks nest (each gets every call inside it); the record is per context (thread, task)."""
-    found: list[SatResult] = []
-    token = _RECORDERS.set((*_RECORDERS.get(), found))
-    try:
-        yield found
-    finally:
-        _RECORDERS.reset(token)
+    return _RECORDER.recorded()
 
 
 def dfasat_dfa(fpta: FPTA, config: SatConfig | None = None) -> SatResult:
@@ -549,10 +542,7 @@ def dfasat_dfa(fpta: FPTA, config: SatConfig | None = None) -> SatResult:
 
     The result is also added to every open :func:`recorded` list.
     """
-    result = _dfasat_dfa(fpta, config)
-    for found in _RECORDERS.get():
-        found.append(result)
-    return result
+    return _RECORDER.add(_dfasat_dfa(fpta, config))
 
 
 def _dfasat_dfa(fpta: FPTA, config: SatConfig | None) -> SatResult:

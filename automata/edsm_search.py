@@ -37,9 +37,8 @@ rejected traces", for what the search gains and costs on the known targets).
 from __future__ import annotations
 
 import logging
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
-from contextvars import ContextVar
+from collections.abc import Sequence
+from contextlib import AbstractContextManager
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,14 +46,15 @@ import numpy as np
 from automata.edsm import edsm_run, pdfa_on_dfa, run_tree
 from automata.fpta import FPTA
 from automata.pdfa import PDFA
+from automata.recording import Recorder
 
 log = logging.getLogger(__name__)
 
 #: The largest budget of runs (:class:`SearchConfig`).
 MAX_RUNS = 10**9
 
-#: The lists that :func:`recorded` opened (innermost last), in this context.
-_RECORDERS: ContextVar[tuple[list, ...]] = ContextVar("edsm_search_recorders", default=())
+#: The results :func:`recorded` collects.
+_RECORDER: Recorder[SearchResult] = Recorder("edsm_search_recorders")
 
 
 @dataclass(frozen=True)
@@ -108,17 +108,11 @@ def live_states(fpta: FPTA, delta: np.ndarray) -> int:
     return int(np.unique(np.concatenate([[0], state[fpta.count > 0]])).size)
 
 
-@contextmanager
-def recorded() -> Iterator[list[SearchResult]]:
+def recorded() -> AbstractContextManager[list[SearchResult]]:
     """Collect the :class:`SearchResult` of every :func:`edsm_search_dfa` call made inside the
     block, in order, for a caller of ``learn_pdfa(..., "edsm-search")``, which returns only the
     PDFA (as :func:`automata.dfasat.recorded`). Blocks nest; the record is per context."""
-    found: list[SearchResult] = []
-    token = _RECORDERS.set((*_RECORDERS.get(), found))
-    try:
-        yield found
-    finally:
-        _RECORDERS.reset(token)
+    return _RECORDER.recorded()
 
 
 def edsm_search_dfa(fpta: FPTA, eps: float | None = 0.05, config: SearchConfig | None = None) -> SearchResult:
@@ -132,10 +126,7 @@ def edsm_search_dfa(fpta: FPTA, eps: float | None = 0.05, config: SearchConfig |
 
     The result is also added to every open :func:`recorded` list.
     """
-    result = _search(fpta, eps, config)
-    for found in _RECORDERS.get():
-        found.append(result)
-    return result
+    return _RECORDER.add(_search(fpta, eps, config))
 
 
 def _search(fpta: FPTA, eps: float | None, config: SearchConfig | None) -> SearchResult:

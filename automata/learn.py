@@ -392,22 +392,22 @@ def learn_pdfa(
     return pdfa
 
 
-def _check_sat(algo: Algo, sat: SatConfig | None) -> None:
-    if sat is None:
+def _check_bounds(algo: Algo, value, name: str, what: str, owner: Algo, kind: type) -> None:
+    """A learner's bounds (``sat=``, ``search=``): None, or a ``kind`` given to ``owner``."""
+    if value is None:
         return
-    if algo is not Algo.dfasat:
-        raise ValueError(f"sat (the SAT solver's bounds) is for dfasat, not {algo.value}")
-    if not isinstance(sat, SatConfig):
-        raise ValueError(f"sat must be an automata.dfasat.SatConfig, got {sat!r}")
+    if algo is not owner:
+        raise ValueError(f"{name} ({what}) is for {owner.value}, not {algo.value}")
+    if not isinstance(value, kind):
+        raise ValueError(f"{name} must be an automata.{kind.__name__}, got {value!r}")
+
+
+def _check_sat(algo: Algo, sat: SatConfig | None) -> None:
+    _check_bounds(algo, sat, "sat", "the SAT solver's bounds", Algo.dfasat, SatConfig)
 
 
 def _check_search(algo: Algo, search: SearchConfig | None) -> None:
-    if search is None:
-        return
-    if algo is not Algo.edsm_search:
-        raise ValueError(f"search (the search's bounds) is for edsm-search, not {algo.value}")
-    if not isinstance(search, SearchConfig):
-        raise ValueError(f"search must be an automata.SearchConfig, got {search!r}")
+    _check_bounds(algo, search, "search", "the search's bounds", Algo.edsm_search, SearchConfig)
 
 
 def _check_rejected(pdfa: PDFA, rejected: list[list[str]]) -> None:

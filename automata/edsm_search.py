@@ -1,10 +1,10 @@
 """EDSM with search: a local search over EDSM's merge decisions for a smaller consistent DFA.
 
 M. Bugalho and A. L. Oliveira, "Inference of regular languages using state merging algorithms
-with search", Pattern Recognition 38(9), 2005: how well a state-merging result generalises is
-highly correlated with its number of states, and searching the tree of possible merges, instead
-of committing EDSM's greedy choice at every step (Lang, Pearlmutter and Price, ICGI 1998;
-:mod:`automata.edsm`), finds smaller DFAs that generalise better. This module searches that tree
+with search", Pattern Recognition 38(9), 2005, report that how well a state-merging result
+generalises is highly correlated with its number of states, and compare ways of searching the
+tree of possible merges instead of committing EDSM's greedy choice at every step (Lang,
+Pearlmutter and Price, ICGI 1998; :mod:`automata.edsm`). This module searches that tree
 locally, with EDSM itself (by default ``edsm-hoeffding``'s, ``eps = 0.05``) as the move.
 
 **A run and its choices.** A run of EDSM is fixed by its merge decisions (the rounds that end in a
@@ -18,20 +18,22 @@ its states that accepted traces reach: the states of its PDFA (:func:`automata.e
 drops the others, which only rejected traces reach). The current sequence starts empty. Each step
 runs, to the end, every neighbour ``s[:t] + [a]`` of the current ``s``, for decisions ``t <
 depth`` that the current run makes and ranks ``1 <= a < width``, in that order (``t`` first;
-``s`` itself is not run again); the neighbour whose DFA is the
-smallest (the first of them in that order) becomes current if it is smaller than the current
-one's. (Counting every state of the DFA instead, the search met the check on the same targets
-of up to 20 states but one: on ``dfa-20x4-s0`` it went from EDSM's 41 states to 25, whose PDFA,
-25 states, scored 0.991 / 0.990, where counting the PDFA's states gives 22, 1.000 / 1.000.) The search stops when no neighbour is smaller (or the PDFA has one state), or when ``runs`` runs of EDSM have
-been made (a count, so the result does not depend on the machine's speed). The result is the
-current DFA. Every run is an EDSM run, whose merges are all consistent, so the DFA is consistent
-with every trace: as with ``edsm``, every rejected training trace gets probability 0 and every
+``s`` itself is not run again); the neighbour whose DFA is the smallest (the first of them in
+that order) becomes current if it is smaller than the current one's. (Counting every state of the DFA instead, the search met the check on the same targets
+of up to 20 states, but on ``dfa-20x4-s0`` only just: it went from EDSM's 41 states to 25, whose
+PDFA, 25 states, scored 0.991 / 0.990, where counting the PDFA's states gives 22, 1.000 / 1.000.)
+
+The search stops when no neighbour is smaller (or the PDFA has one state), or when ``runs``
+runs of EDSM have been made (a count, so the result does not depend on the machine's speed).
+The result is the current DFA. Every run is an EDSM run, whose merges are all consistent, so the
+DFA is consistent with every trace: as with ``edsm``, every rejected training trace gets probability 0 and every
 accepted one more than 0.
 
 **Cost.** At most ``runs`` times EDSM's time (each neighbour is a whole run; nothing is shared
-between runs). On the study's 20-state DFA targets one ``edsm-hoeffding`` run takes 0.02 to 0.05
-s from 1,000 traces of each label, and on its 50-state ones about 4 s (README, "Accepted and
-rejected traces", for what the search gains and costs on the known targets).
+between runs). From 1,000 traces of each label, one ``edsm-hoeffding`` run took 0.015 to 0.06 s
+on the study's 20-state DFA targets and 0.8 to 2.9 s on its 50-state ones (``bench/
+study_negatives.py``; README, "Accepted and rejected traces", for what the search gains and
+costs on the known targets).
 """
 
 from __future__ import annotations

@@ -399,7 +399,7 @@ def _check_bounds(algo: Algo, value, name: str, what: str, owner: Algo, kind: ty
     if algo is not owner:
         raise ValueError(f"{name} ({what}) is for {owner.value}, not {algo.value}")
     if not isinstance(value, kind):
-        raise ValueError(f"{name} must be an automata.{kind.__name__}, got {value!r}")
+        raise ValueError(f"{name} must be an {kind.__module__}.{kind.__name__}, got {value!r}")
 
 
 def _check_sat(algo: Algo, sat: SatConfig | None) -> None:

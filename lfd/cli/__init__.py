@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import importlib
 import logging
+from pathlib import Path
 
 import typer
 import typer.main
@@ -38,6 +39,24 @@ LAZY_COMMANDS = {
 
 EXIT_BAD_INPUT, EXIT_INTERRUPTED = 2, 130
 
+#: What the running command continues from when it is run again (:func:`continues_from`).
+_CONTINUES: list[str] = []
+
+
+def continues_from(out: Path, start_over: str | None = "--no-resume starts over") -> None:
+    """Called by a command whose rerun continues an interrupted run in ``out`` (its checkpoints
+    or finished units): the ``interrupted`` line then says so, and how to start over
+    (:func:`interrupted_line`)."""
+    _CONTINUES[:] = [f"{out}" + (f" ({start_over})" if start_over else "")]
+
+
+def interrupted_line() -> str:
+    """The one line an interrupted command prints: ``interrupted``, and, for a command that
+    resumes (:func:`continues_from`), that running it again continues from its folder."""
+    if not _CONTINUES:
+        return "interrupted"
+    return f"interrupted: the same command again continues from {_CONTINUES[0]}"
+
 
 def interrupted(exc: BaseException) -> bool:
     """Whether ``exc`` came from an interrupt: a ``KeyboardInterrupt`` raised inside a compiled
@@ -62,10 +81,11 @@ class LazyGroup(TyperGroup):
     one ``error:`` line and exit code 2, and an interrupt into exit code 130."""
 
     def invoke(self, ctx):
+        _CONTINUES.clear()  # a command of its own (tests run several in one process)
         try:
             return super().invoke(ctx)
         except KeyboardInterrupt:
-            typer.echo("interrupted", err=True)
+            typer.echo(interrupted_line(), err=True)
             raise typer.Exit(EXIT_INTERRUPTED) from None
         except MemoryError as e:  # a setting too large for the machine (--horizon, --steps, ...)
             from lfd.cli._util import fail
@@ -75,7 +95,7 @@ class LazyGroup(TyperGroup):
             )
         except Exception as e:
             if interrupted(e):
-                typer.echo("interrupted", err=True)
+                typer.echo(interrupted_line(), err=True)
                 raise typer.Exit(EXIT_INTERRUPTED) from None
             if not is_bad_input(e):
                 raise
@@ -135,7 +155,7 @@ def main() -> None:
     try:
         code = app(standalone_mode=False)
     except KeyboardInterrupt:
-        typer.echo("interrupted", err=True)
+        typer.echo(interrupted_line(), err=True)
         sys.exit(EXIT_INTERRUPTED)
     except Exception as e:
         # click's usage errors (an unknown option, a bad choice, a missing argument): one line

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import typer
 
+from lfd.cli import continues_from
 from lfd.cli._util import check_address, console, episodes_at_most, fail, spec_or_fail, warn
 from lfd.cli.progress import progress_bar, stage_line
 from lfd.errors import error_text
@@ -189,6 +190,7 @@ def compare(
                 done[0] += 1
                 bar(done[0])
 
+        continues_from(out, None)  # its finished pipelines are read back
         res = run_compare(
             cfg, out, on_stage=tick, backend="ray" if ray or address else "pool", address=address
         )

@@ -75,6 +75,10 @@ def train_and_report(learner, title: str, demos, spec, config, summary, run: Tra
     """``learner.train`` under a progress bar over its budget, the trained policy saved in
     ``run.out``; then the run's metrics (``TrainResult.to_dict()``) printed as JSON with
     ``run.json_``, else the one line ``summary(result, metrics)``."""
+    from lfd.cli import continues_from
+
+    if run.resume:
+        continues_from(run.out)
     with progress_bar(title, learner.budget(config)) as bar:
         res = learner.train(
             demos,

@@ -45,6 +45,7 @@ def run(
 ) -> None:
     """Run every cell of SPEC (cached: a second run, or one after a kill, redoes only what is missing)."""
     from automata.atomic import check_output_dir
+    from lfd.cli import continues_from
     from lfd.cli.progress import progress_bar
     from lfd.experiments.sweep import load_spec, run_sweep
 
@@ -55,6 +56,7 @@ def run(
     out = out or Path("runs") / "sweeps" / sp.name
     check_output_dir(out, "sweep results", ("cells", "results.csv"))
     lines = not sys.stderr.isatty()
+    continues_from(out, None)  # its finished cells are cached
     with progress_bar(f"sweep {sp.name}", len(sp.cells)) as bar:
 
         def on_cell(done, total, cell, outcome) -> None:

@@ -164,6 +164,7 @@ def compare(
     against the task's DFA for several ALERGIA eps (lfd.experiments.tasks). Writes results.md,
     results.json, results.csv and specs.csv into --out; an interrupted run continues."""
     from automata.atomic import check_output_dir
+    from lfd.cli import continues_from
     from lfd.cli.progress import progress_bar
     from lfd.experiments.tasks import METHODS, PRESETS, markdown, run_task_study, study_config
 
@@ -197,6 +198,8 @@ def compare(
             done[0] += 1
             bar(done[0])
 
+        if resume:
+            continues_from(out)
         res = run_task_study(cfg, out, resume=resume, progress=step)
     if json_:
         emit_json(res)

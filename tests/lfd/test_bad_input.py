@@ -295,7 +295,30 @@ def test_an_interrupt_exits_130_with_one_line(monkeypatch, tmp_path):
 
     monkeypatch.setattr(expert.PPOExpert, "fit", interrupted)
     r = run("expert", "train", ENV, "--out", tmp_path / "e", "--timesteps", "256")
-    assert r.exit_code == 130 and r.stderr.strip() == "interrupted" and "Traceback" not in r.output
+    line = f"interrupted: the same command again continues from {tmp_path / 'e'} (--no-resume starts over)"
+    assert r.exit_code == 130 and r.stderr.strip() == line and "Traceback" not in r.output
+    # with --no-resume, a rerun starts over: the line does not promise to continue
+    r = run("expert", "train", ENV, "--out", tmp_path / "e", "--timesteps", "256", "--no-resume")
+    assert r.exit_code == 130 and r.stderr.strip() == "interrupted"
+    # a command that does not resume says only that it was interrupted
+    from lfd.cli import spec as spec_cli
+
+    monkeypatch.setattr(spec_cli, "learn_pdfa", interrupted)
+    traces = tmp_path / "t.abbadingo"
+    traces.write_text("2 2\n1 2 a b\n1 1 a\n")
+    r = run("spec", "learn", traces, "--out", tmp_path / "s.json")
+    assert r.exit_code == 130 and r.stderr.strip() == "interrupted"
+    # the studies read their finished units back: task compare has --no-resume, compare has none
+    from lfd.experiments import compare, tasks
+
+    monkeypatch.setattr(tasks, "run_task_study", interrupted)
+    monkeypatch.setattr(compare, "run_compare", interrupted)
+    r = run("task", "compare", "--preset", "tiny", "--out", tmp_path / "t")
+    want = f"interrupted: the same command again continues from {tmp_path / 't'} (--no-resume starts over)"
+    assert r.exit_code == 130 and r.stderr.strip() == want, r.stderr
+    r = run("compare", "--tiny", "--out", tmp_path / "c")
+    want = f"interrupted: the same command again continues from {tmp_path / 'c'}"
+    assert r.exit_code == 130 and r.stderr.strip() == want, r.stderr
 
 
 def test_score_and_learn_never_write_over_their_inputs_or_each_other(tmp_path):

@@ -328,7 +328,7 @@ def stop_session(proc: subprocess.Popen) -> None:
 @pytest.mark.slow
 def test_sigterm_stops_a_ray_sweep_quietly_and_its_local_cluster(tmp_path):
     """ray.init installs its own SIGTERM handler (a C++ stack trace, exit 1, the cluster left to
-    die alone); the sweep puts the CLI's back: "interrupted", 130, and Ray shut down."""
+    die alone); the sweep puts the CLI's back: one "interrupted" line, 130, and Ray shut down."""
     import psutil
 
     p = spec_file(tmp_path, TINY.replace("total_timesteps: 1024", "total_timesteps: 1000000"))
@@ -346,7 +346,8 @@ def test_sigterm_stops_a_ray_sweep_quietly_and_its_local_cluster(tmp_path):
         assert any("raylet" in " ".join(c.cmdline()) for c in ours), "no local Ray cluster"
         proc.send_signal(signal.SIGTERM)
         _, err = proc.communicate(timeout=60)
-        assert proc.returncode == 130 and err.strip() == "interrupted", err
+        line = f"interrupted: the same command again continues from {out}"
+        assert proc.returncode == 130 and err.strip() == line, err
         _, alive = psutil.wait_procs(ours, timeout=30)
         assert not alive, [c.cmdline()[:2] for c in alive]
     finally:

@@ -93,7 +93,7 @@ def edsm_dfa(fpta: FPTA, eps: float | None = None) -> tuple[np.ndarray, np.ndarr
 
 
 def edsm_run(
-    fpta: FPTA, eps: float | None = None, choices: Sequence[int] = ()
+    fpta: FPTA, eps: float | None = None, choices: Sequence[int] = (), sinks: bool = False
 ) -> tuple[np.ndarray, np.ndarray, bool, int]:
     """:func:`edsm_dfa` whose first merge decisions are given (:mod:`automata.edsm_search`).
 
@@ -103,6 +103,8 @@ def edsm_run(
             consistent ones (0: EDSM's, the highest score; ties in EDSM's scan order); EDSM's
             own after them (:func:`automata.kernels.edsm`). Empty: :func:`edsm_dfa`. Choices
             beyond the run's last decision are not used.
+        sinks: never merge or turn red a state that no accepted trace reaches (a *rejecting
+            sink*, :mod:`automata.edsm_search`); the DFA has no transition to it.
 
     Returns:
         ``(red, delta, valid, n_merges)``: as :func:`edsm_dfa`; ``valid``, False when some
@@ -120,7 +122,7 @@ def edsm_run(
     if (ch < 0).any():
         raise ValueError(f"choices are ranks, >= 0; got {ch.min()}")
     red, delta, valid, n_merges = kernels.edsm(
-        fpta.first_child, fpta.n_children, fpta.sym, fpta.stops, neg, K, fpta.count, log_term, ch
+        fpta.first_child, fpta.n_children, fpta.sym, fpta.stops, neg, K, fpta.count, log_term, ch, bool(sinks)
     )
     return red, delta, bool(valid), int(n_merges)
 

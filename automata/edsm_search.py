@@ -29,6 +29,22 @@ The result is the current DFA. Every run is an EDSM run, whose merges are all co
 DFA is consistent with every trace: as with ``edsm``, every rejected training trace gets probability 0 and every
 accepted one more than 0.
 
+**Rejecting sinks** (``SearchConfig(sinks=True)``, ``lfd spec learn --algo edsm-search --sinks``;
+off by default). A blue state that no accepted trace reaches (in the automaton merged so far) is
+neither merged nor turned red in any run: it stays out of the DFA, whose transition to it is
+missing, so it rejects as a sink would. This is FlexFringe's rejecting sink (S. Verwer and C. A.
+Hammerschmidt, "flexfringe: a passive automaton learning package", ICSME 2017: a state with only
+rejected traces is not a merge candidate). Near misses mostly leave the target's transitions, so
+their tails are in the target's sink; without sinks EDSM merges those tails into live states
+(on ``dfa-20x4-s0`` from 1,000 traces per label, 56 of the 57 merges of ``edsm-hoeffding`` that
+join two of the target's states fold in a node of its sink; with sinks it makes none, and keeps
+the same 23 states, in 23 red states instead of 41). The runs are shorter: on the
+known targets of up to 20 states at 1,000 traces per label the search with sinks meets the check
+on the same 18 of 21, with as many states or fewer on each, in 18 s against 261 s side by side
+(README, "Accepted and rejected traces"). Every
+rejected training trace still gets probability 0: it ends in a state where no accepted trace
+ends, or leaves the transitions accepted traces take (a sink is never one of them).
+
 **Cost.** At most ``runs`` times EDSM's time (each neighbour is a whole run; nothing is shared
 between runs). From 1,000 traces of each label, one ``edsm-hoeffding`` run took 0.015 to 0.06 s
 on the study's 20-state DFA targets and 0.8 to 2.9 s on its 50-state ones (``bench/
@@ -68,17 +84,22 @@ class SearchConfig:
         depth: the first merge decisions of the current run where another rank is tried (>= 1).
         runs: the most runs of EDSM the search makes, the first (EDSM's own) included (1 to
             :data:`MAX_RUNS`; 1 is EDSM alone).
+        sinks: every run keeps the states that no accepted trace reaches out of its merges
+            (rejecting sinks, module docstring); off by default.
     """
 
     width: int = 3
     depth: int = 40
     runs: int = 300
+    sinks: bool = False
 
     def __post_init__(self) -> None:
         for name, low in (("width", 2), ("depth", 1), ("runs", 1)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not low <= v <= MAX_RUNS:
                 raise ValueError(f"SearchConfig.{name} must be an integer in {low}..{MAX_RUNS}, got {v!r}")
+        if not isinstance(self.sinks, (bool, np.bool_)):
+            raise ValueError(f"SearchConfig.sinks must be True or False, got {self.sinks!r}")
 
 
 @dataclass(frozen=True)
@@ -135,7 +156,8 @@ def _search(fpta: FPTA, eps: float | None, config: SearchConfig | None) -> Searc
     cfg = config or SearchConfig()
     if not isinstance(cfg, SearchConfig):
         raise ValueError(f"config must be an automata.SearchConfig, got {cfg!r}")
-    _, delta, _, merges = edsm_run(fpta, eps)
+    sinks = bool(cfg.sinks)
+    _, delta, _, merges = edsm_run(fpta, eps, sinks=sinks)
     best, current, runs = delta, (), 1
     greedy = size = live_states(fpta, delta)
     exhausted = False
@@ -151,7 +173,7 @@ def _search(fpta: FPTA, eps: float | None, config: SearchConfig | None) -> Searc
                     exhausted = True
                     break
                 choices = (*current[:t], *(0,) * (t - len(current)), a)
-                _, d, valid, m = edsm_run(fpta, eps, choices)
+                _, d, valid, m = edsm_run(fpta, eps, choices, sinks)
                 runs += 1
                 if not valid:
                     continue

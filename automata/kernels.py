@@ -652,7 +652,7 @@ def gather(codes, offsets, idx):
 
 
 @njit(cache=True, nogil=True)
-def _edsm_fold(r, b, p, x, C, lab, K, stack, log_c, log_l, commit):
+def _edsm_fold(r, b, p, x, C, lab, K, stack, log_c, log_l, commit, live):
     """Fold blue ``b`` (the ``x``-child of red ``p``) into red ``r`` (:mod:`automata.edsm`).
 
     Returns the EDSM score (labelled nodes merged with an equal label) or -1 on a conflict (an
@@ -687,6 +687,8 @@ def _edsm_fold(r, b, p, x, C, lab, K, stack, log_c, log_l, commit):
                 break
             else:
                 score += 1
+        if commit and live[n]:
+            live[q] = True
         for y in range(K):
             c = C[n, y]
             if c < 0:
@@ -803,30 +805,14 @@ def _edsm_fold_h(r, b, p, x, C, lab, stack, log_c, log_l, commit, cnt, stp, ec, 
 
 
 @njit(cache=True, nogil=True)
-def edsm(first_child, n_children, sym, stops, neg, K, count, log_term, choices):
-    """Blue-fringe evidence-driven state merging on a labelled prefix tree (:mod:`automata.edsm`).
-
-    ``log_term < 0``: plain EDSM (:func:`_edsm_fold`). ``log_term >= 0``: ``edsm-hoeffding``
-    (:func:`_edsm_fold_h`, ``log_term = sqrt(0.5 log(2 / eps))``): a merge is also refused when a
-    pair the fold meets fails ALERGIA's Hoeffding test on the merged automaton's accepted-trace
-    counts (``count[n]``: accepted traces through node ``n``), and the score adds, for every pair
-    the test passed, the smaller of the two counts.
-
-    ``choices`` (``[D]``, for :mod:`automata.edsm_search`): at merge decision ``t < D`` (rounds
-    that end in a merge, not in a promotion, counted from 0), the merge made is the
-    ``choices[t]``-th best consistent one (0: EDSM's own; candidates ranked by score, highest
-    first, ties in the scan's order: blue states in prefix order, then red states in the order
-    they turned red); an empty array is plain EDSM, at no extra cost. Choices beyond the run's
-    last decision are not used.
-
-    Returns ``(red, delta, valid, n_merges)``: the red node ids in the order they turned red (the
-    root first), ``delta[i, x]``, the index in ``red`` of state ``i``'s ``x``-successor (-1 if
-    none), ``valid``, False when a decision ``t`` had ``choices[t]`` or fewer candidates (the run
-    stops there, and ``red`` and ``delta`` are not a result), and ``n_merges``, the run's merge
-    decisions."""
+def _edsm_setup(first_child, n_children, sym, stops, neg, K, count, use_h):
+    """The prefix tree as :func:`edsm` merges it, and the logs its folds undo with: ``(C, lab,
+    live, cnt, stp, ec, log_n, log_e, stack, log_c, log_l)``. ``C[n, x]``, the ``x``-child of
+    node ``n`` (-1 if none); ``lab[n]``, 1 where an accepted trace ends, 2 where only rejected
+    ones do, else 0; ``live[n]``, whether an accepted trace reaches it; ``cnt``, ``stp`` and
+    ``ec`` (``edsm-hoeffding``'s counts, one row when ``use_h`` is False): the accepted traces
+    arriving at, ending at and leaving each node on each symbol."""
     M = first_child.shape[0]
-    use_h = log_term >= 0
-    # edsm-hoeffding's counts of the merged automaton: traces arriving, ending, taking each edge
     cnt = count.copy()
     stp = stops.copy()
     ec = np.zeros((M if use_h else 1, K), dtype=np.int64)
@@ -842,6 +828,7 @@ def edsm(first_child, n_children, sym, stops, neg, K, count, log_term, choices):
         for j in range(n_children[n]):
             c = first_child[n] + j
             C[n, sym[c]] = c
+    live = count > 0
     lab = np.zeros(M, dtype=np.int8)
     for n in range(M):
         if stops[n] > 0:
@@ -851,6 +838,82 @@ def edsm(first_child, n_children, sym, stops, neg, K, count, log_term, choices):
     stack = np.empty((M + 1, 2), dtype=np.int64)
     log_c = np.empty((M * K + 1, 2), dtype=np.int64)
     log_l = np.empty((M + 1, 2), dtype=np.int64)
+    return C, lab, live, cnt, stp, ec, log_n, log_e, stack, log_c, log_l
+
+
+@njit(cache=True, nogil=True)
+def _edsm_blues(C, red, R, is_red, seen, it, blues, sinks, use_h, cnt, live):
+    """Fill ``blues[:nb]`` with the blue states of round ``it``, ``(node, red parent, symbol)``
+    (a child of a red state that is not red; with ``sinks``, only those that accepted traces
+    reach in the merged automaton: ``cnt`` above 0 with ``use_h``, else ``live``), and return
+    ``nb``."""
+    nb = 0
+    for i in range(R):
+        r = red[i]
+        for y in range(C.shape[1]):
+            c = C[r, y]
+            if (
+                c >= 0
+                and not is_red[c]
+                and seen[c] != it
+                and not (sinks and not (cnt[c] > 0 if use_h else live[c]))
+            ):
+                seen[c] = it
+                blues[nb, 0] = c
+                blues[nb, 1] = r
+                blues[nb, 2] = y
+                nb += 1
+    return nb
+
+
+@njit(cache=True, nogil=True)
+def _edsm_delta(C, red, R):
+    """``[R, K]``: the DFA of the red states ``red[:R]`` (-1: no transition, or one to a node that
+    is not red)."""
+    M = C.shape[0]
+    index = np.full(M, -1, dtype=np.int64)
+    for i in range(R):
+        index[red[i]] = i
+    delta = np.full((R, C.shape[1]), -1, dtype=np.int64)
+    for i in range(R):
+        for y in range(C.shape[1]):
+            c = C[red[i], y]
+            if c >= 0:
+                delta[i, y] = index[c]
+    return delta
+
+
+@njit(cache=True, nogil=True)
+def edsm(first_child, n_children, sym, stops, neg, K, count, log_term, choices, sinks):
+    """Blue-fringe evidence-driven state merging on a labelled prefix tree (:mod:`automata.edsm`).
+
+    ``log_term < 0``: plain EDSM (:func:`_edsm_fold`). ``log_term >= 0``: ``edsm-hoeffding``
+    (:func:`_edsm_fold_h`, ``log_term = sqrt(0.5 log(2 / eps))``): a merge is also refused when a
+    pair the fold meets fails ALERGIA's Hoeffding test on the merged automaton's accepted-trace
+    counts (``count[n]``: accepted traces through node ``n``), and the score adds, for every pair
+    the test passed, the smaller of the two counts.
+
+    ``choices`` (``[D]``, for :mod:`automata.edsm_search`): at merge decision ``t < D`` (rounds
+    that end in a merge, not in a promotion, counted from 0), the merge made is the
+    ``choices[t]``-th best consistent one (0: EDSM's own; candidates ranked by score, highest
+    first, ties in the scan's order: blue states in prefix order, then red states in the order
+    they turned red); an empty array is plain EDSM, at no extra cost. Choices beyond the run's
+    last decision are not used.
+
+    ``sinks``: a state no accepted trace reaches (in the merged automaton: ``cnt`` for
+    ``edsm-hoeffding``, ``live`` for plain EDSM, which the committed folds keep) is never a blue
+    state; it stays out of the DFA, whose transition to it is -1 (:mod:`automata.edsm_search`).
+
+    Returns ``(red, delta, valid, n_merges)``: the red node ids in the order they turned red (the
+    root first), ``delta[i, x]``, the index in ``red`` of state ``i``'s ``x``-successor (-1 if
+    none), ``valid``, False when a decision ``t`` had ``choices[t]`` or fewer candidates (the run
+    stops there, and ``red`` and ``delta`` are not a result), and ``n_merges``, the run's merge
+    decisions."""
+    M = first_child.shape[0]
+    use_h = log_term >= 0
+    C, lab, live, cnt, stp, ec, log_n, log_e, stack, log_c, log_l = _edsm_setup(
+        first_child, n_children, sym, stops, neg, K, count, use_h
+    )
     is_red = np.zeros(M, dtype=np.bool_)
     red = np.empty(M, dtype=np.int64)
     is_red[0] = True
@@ -865,17 +928,7 @@ def edsm(first_child, n_children, sym, stops, neg, K, count, log_term, choices):
     it = 0
     while True:
         it += 1
-        nb = 0
-        for i in range(R):
-            r = red[i]
-            for y in range(K):
-                c = C[r, y]
-                if c >= 0 and not is_red[c] and seen[c] != it:
-                    seen[c] = it
-                    blues[nb, 0] = c
-                    blues[nb, 1] = r
-                    blues[nb, 2] = y
-                    nb += 1
+        nb = _edsm_blues(C, red, R, is_red, seen, it, blues, sinks, use_h, cnt, live)
         if nb == 0:
             break
         order = np.argsort(blues[:nb, 0])
@@ -913,7 +966,7 @@ def edsm(first_child, n_children, sym, stops, neg, K, count, log_term, choices):
                         log_term,
                     )
                 else:
-                    s = _edsm_fold(red[i], b, p, y, C, lab, K, stack, log_c, log_l, False)
+                    s = _edsm_fold(red[i], b, p, y, C, lab, K, stack, log_c, log_l, False, live)
                 if s > b_best:
                     b_best = s
                 if deviate and s >= 0:
@@ -972,14 +1025,5 @@ def edsm(first_child, n_children, sym, stops, neg, K, count, log_term, choices):
                     log_term,
                 )
             else:
-                _edsm_fold(best_r, best_b, best_p, best_x, C, lab, K, stack, log_c, log_l, True)
-    index = np.full(M, -1, dtype=np.int64)
-    for i in range(R):
-        index[red[i]] = i
-    delta = np.full((R, K), -1, dtype=np.int64)
-    for i in range(R):
-        for y in range(K):
-            c = C[red[i], y]
-            if c >= 0:
-                delta[i, y] = index[c]
-    return red[:R].copy(), delta, valid, n_merges
+                _edsm_fold(best_r, best_b, best_p, best_x, C, lab, K, stack, log_c, log_l, True, live)
+    return red[:R].copy(), _edsm_delta(C, red, R), valid, n_merges

@@ -14,6 +14,8 @@ these learners on the same data, side by side:
   decisions for a smaller DFA (:mod:`automata.edsm_search`, its default bounds: at most 300 runs
   of EDSM), called through :func:`automata.edsm_search.edsm_search_dfa` to record its runs, its
   EDSM's own size (``greedy_states``, the states of its PDFA) and whether the budget ran out (``exhausted``);
+* ``edsm-search-sinks``: the same with rejecting sinks (``SearchConfig(sinks=True)``, ``lfd spec
+  learn --sinks``): no run merges a state that no accepted trace reaches;
 * ``dfasat``: the smallest consistent DFA by SAT (:mod:`automata.dfasat`; the same as
   ``learn_pdfa(..., "dfasat", rejected=...)``, called through :func:`automata.dfasat.dfasat_dfa`
   to record whether it was proved the smallest, ``exact``, or the conflict budget ran out and it
@@ -77,6 +79,7 @@ LEARNERS = (
     "edsm",
     "edsm-hoeffding",
     "edsm-search",
+    "edsm-search-sinks",
     "dfasat",
     "alergia-negative",
     "rpni",
@@ -111,7 +114,7 @@ def run_one(
 ) -> list[dict]:
     from aalpy.learning_algs import run_EDSM, run_RPNI
 
-    from automata import build_fpta, learn_pdfa
+    from automata import SearchConfig, build_fpta, learn_pdfa
     from automata.dfasat import dfasat_dfa
     from automata.edsm import pdfa_on_dfa
     from automata.edsm_search import edsm_search_dfa
@@ -139,7 +142,7 @@ def run_one(
         m = f(*args, **kw)
         return m, time.perf_counter() - t
 
-    learned, own, sat, found = [], {}, None, None
+    learned, own, sat, found = [], {}, None, {}  # found: each search's SearchResult
     for name in learners:
         if name in ("edsm", "edsm-hoeffding"):
             m, secs = timed(learn_pdfa, acc, name, rejected=rej)  # edsm-hoeffding: eps 0.05
@@ -152,13 +155,12 @@ def run_one(
                 return pdfa_on_dfa(fpta, sat.delta)
 
             m, secs = timed(smallest)
-        elif name == "edsm-search":
+        elif name in ("edsm-search", "edsm-search-sinks"):
 
-            def searched():
-                nonlocal found
+            def searched(name=name):
                 fpta = build_fpta(acc, rej)
-                found = edsm_search_dfa(fpta, 0.05)
-                return pdfa_on_dfa(fpta, found.delta)
+                found[name] = edsm_search_dfa(fpta, 0.05, SearchConfig(sinks=name == "edsm-search-sinks"))
+                return pdfa_on_dfa(fpta, found[name].delta)
 
             m, secs = timed(searched)
         elif name == "alergia-negative":
@@ -183,6 +185,7 @@ def run_one(
         learned.append(scored(name, m.n_states, secs, pdfa_accepts, m))
     for name, states, secs, fa, fr in learned:
         r = rates(fa, fr)
+        search = found.get(name)
         train_rej_ok = None
         if name in own and name != "alergia":
             train_rej_ok = bool((~pdfa_accepts(own[name], rej)).all())
@@ -195,9 +198,9 @@ def run_one(
                 "check": r["accepted_rate"] >= 0.99 and r["rejected_rate"] >= 0.99,
                 "train_rejected_all_zero": train_rej_ok,
                 "exact": sat.exact if name == "dfasat" and sat is not None else None,
-                "search_runs": found.runs if name == "edsm-search" and found is not None else None,
-                "greedy_states": found.greedy_states if name == "edsm-search" and found is not None else None,
-                "exhausted": found.exhausted if name == "edsm-search" and found is not None else None,
+                "search_runs": search.runs if search else None,
+                "greedy_states": search.greedy_states if search else None,
+                "exhausted": search.exhausted if search else None,
                 "seconds": round(secs, 3),
             }
         )

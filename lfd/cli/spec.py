@@ -100,6 +100,12 @@ def learn(
         help="edsm-search only: the most runs of EDSM its search makes (default 300; 1 is "
         "edsm-hoeffding alone)",
     ),
+    sinks: bool = typer.Option(
+        False,
+        "--sinks",
+        help="edsm-search only: keep the states no accepted trace reaches (rejecting sinks) out of "
+        "the merges; faster, and on the known targets as good (README)",
+    ),
     json_: bool = typer.Option(False, "--json"),
 ) -> None:
     """Learn a PDFA from a trace file."""
@@ -130,13 +136,15 @@ def learn(
     search = None
     if runs is not None and algo is not Algo.edsm_search:
         fail(f"--runs is edsm-search's budget; --algo {algo.value} has none")
+    if sinks and algo is not Algo.edsm_search:
+        fail(f"--sinks is an option of edsm-search; --algo {algo.value} has none")
     if algo is Algo.edsm_search:
         from automata import SearchConfig
         from automata.edsm_search import MAX_RUNS
 
         if runs is not None and not 1 <= runs <= MAX_RUNS:
             fail(f"--runs must be in 1..{MAX_RUNS}, got {runs}")
-        search = SearchConfig() if runs is None else SearchConfig(runs=runs)
+        search = SearchConfig(sinks=sinks) if runs is None else SearchConfig(runs=runs, sinks=sinks)
     eps_value = _eps_or_fail(eps)  # checked before the file is read, so it is the one error line
     if eps_value is not None and algo in PARAMETERLESS:
         fail(f"--eps: {algo.value} has no parameter; --eps is for the learners that have one")
@@ -213,6 +221,7 @@ def learn(
         "search_runs": searches[-1].runs if searches else None,
         "search_greedy_states": searches[-1].greedy_states if searches else None,
         "search_exhausted": searches[-1].exhausted if searches else None,
+        "search_sinks": search.sinks if search else None,
         "learn_seconds": secs,
         **summary(A, 3),
     }

@@ -11,13 +11,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from automata import Algo, build_fpta, learn_pdfa
-from automata.edsm import edsm_dfa
+from automata import Algo, SearchConfig, build_fpta, learn_pdfa
+from automata.edsm import edsm_dfa, edsm_run, run_tree
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
 
 
-def reference(accepted, rejected, eps=None, choices=(), stats=None):
+def reference(accepted, rejected, eps=None, choices=(), stats=None, sinks=False):
     """Blue-fringe EDSM written plainly (nodes are prefixes; every candidate merge is made on a
     deep copy): returns ``(red prefixes in the order they turned red, delta as {(i, x): j})``, or
     None when a decision ``t`` has at most ``choices[t]`` consistent merges.
@@ -29,7 +29,10 @@ def reference(accepted, rejected, eps=None, choices=(), stats=None):
     With ``eps``, ``edsm-hoeffding``: every state also holds the accepted traces that arrive
     (``n``), end (``f``) and take each symbol (``e``), added up as states fold; a folded pair
     whose counts are both above 0 must pass ALERGIA's Hoeffding test, and adds the smaller
-    count to the score."""
+    count to the score.
+
+    ``sinks``: a state that no accepted trace reaches (its ``n``, added up as states fold, is 0)
+    is never a blue state, and the DFA has no transition to it."""
     acc, rej = set(map(tuple, accepted)), set(map(tuple, rejected))
     mult = Counter(map(tuple, accepted))
     arrive, end, take = Counter(), Counter(), Counter()
@@ -95,7 +98,8 @@ def reference(accepted, rejected, eps=None, choices=(), stats=None):
         for r in red:
             for y in alphabet:
                 c = A[0][r].get(y)
-                if c is not None and c not in red and c not in [b for b, _, _ in blues]:
+                sink = sinks and c is not None and A[2]["n"][c] == 0
+                if c is not None and c not in red and c not in [b for b, _, _ in blues] and not sink:
                     blues.append((c, r, y))
         if not blues:
             break
@@ -117,7 +121,7 @@ def reference(accepted, rejected, eps=None, choices=(), stats=None):
             decision += 1
             merge(A, r, b, p, y)
     index = {q: i for i, q in enumerate(red)}
-    delta = {(i, xi[y]): index[c] for i, q in enumerate(red) for y, c in A[0][q].items()}
+    delta = {(i, xi[y]): index[c] for i, q in enumerate(red) for y, c in A[0][q].items() if c in index}
     if stats is not None:
         stats["merges"] = decision
     return red, delta
@@ -143,7 +147,26 @@ def test_kernel_is_the_reference(seed, eps):
     acc, rej = random_labelled(seed)
     f = build_fpta(acc, rej)
     red, delta = edsm_dfa(f, eps)
-    ref_red, ref_delta = reference(acc, rej, eps)
+    _same_as_reference(f, red, delta, reference(acc, rej, eps))
+
+
+@pytest.mark.parametrize(("seed", "eps"), [(s, e) for e in (None, 0.05) for s in range(40)])
+def test_kernel_with_sinks_is_the_reference(seed, eps):
+    """With rejecting sinks (automata.edsm_search), plain EDSM keeps which states accepted
+    traces reach through its folds, edsm-hoeffding has it in its counts: both as the reference."""
+    acc, rej = random_labelled(seed)
+    f = build_fpta(acc, rej)
+    red, delta, valid, _ = edsm_run(f, eps, sinks=True)
+    assert valid
+    _same_as_reference(f, red, delta, reference(acc, rej, eps, sinks=True))
+    # no red state is one that no accepted trace reaches, and every accepted trace stays on
+    state = run_tree(f, delta)
+    assert (state[f.count > 0] >= 0).all()
+    assert set(state[f.count > 0].tolist()) == set(range(len(red)))
+
+
+def _same_as_reference(f, red, delta, ref):
+    ref_red, ref_delta = ref
     assert [tuple(f.prefix(int(n))) for n in red] == ref_red
     got = {
         (i, x): int(delta[i, x])
@@ -154,11 +177,12 @@ def test_kernel_is_the_reference(seed, eps):
     assert got == ref_delta
 
 
-@pytest.mark.parametrize("algo", ["edsm", "edsm-hoeffding", "edsm-search", "dfasat"])
+@pytest.mark.parametrize("algo", ["edsm", "edsm-hoeffding", "edsm-search", "edsm-search+sinks", "dfasat"])
 @pytest.mark.parametrize("seed", range(40))
 def test_rejected_training_traces_get_probability_zero(seed, algo):
     acc, rej = random_labelled(seed)
-    A = learn_pdfa(acc, algo, rejected=rej)
+    search = SearchConfig(sinks=True) if algo.endswith("+sinks") else None
+    A = learn_pdfa(acc, algo.removesuffix("+sinks"), rejected=rej, search=search)
     assert np.isneginf(A.log_prob(rej)).all()
     assert np.isfinite(A.log_prob(acc)).all()
 

@@ -25,19 +25,20 @@ def _as_dict(delta):
     }
 
 
+@pytest.mark.parametrize("sinks", [False, True])
 @pytest.mark.parametrize(("seed", "eps"), [(s, e) for e in (None, 0.05) for s in range(30)])
-def test_kernel_choices_are_the_reference(seed, eps):
+def test_kernel_choices_are_the_reference(seed, eps, sinks):
     """Random choice sequences (ranks 0 to 3, one to four decisions): the compiled kernel's run
     is the plain reference's, with as many merge decisions, and both say when a rank has no
-    merge."""
+    merge; with and without rejecting sinks."""
     acc, rej = random_labelled(seed)
     f = build_fpta(acc, rej)
     rng = np.random.default_rng(1000 + seed)
     for _ in range(4):
         choices = [int(c) for c in rng.integers(0, 4, size=int(rng.integers(1, 5)))]
-        red, delta, valid, merges = edsm_run(f, eps, choices)
+        red, delta, valid, merges = edsm_run(f, eps, choices, sinks)
         stats = {}
-        ref = reference(acc, rej, eps, choices, stats)
+        ref = reference(acc, rej, eps, choices, stats, sinks)
         assert valid is (ref is not None), choices
         if valid:
             ref_red, ref_delta = ref
@@ -60,26 +61,27 @@ def test_rank_zero_is_edsm(eps):
         edsm_run(f, eps, (0, -1))
 
 
+@pytest.mark.parametrize("sinks", [False, True])
 @pytest.mark.parametrize("seed", range(12))
-def test_the_search_descends_to_a_dfa_no_neighbour_improves(seed):
+def test_the_search_descends_to_a_dfa_no_neighbour_improves(seed, sinks):
     """Small bounds (width 3, depth 4): the result is its choices' run, it has at most EDSM's
     states (those accepted traces reach: its PDFA's), it is consistent with every trace, and when
     the budget did not run out no neighbour of its choices (every rank 1..2 at every decision
-    0..3, EDSM's own after) is smaller."""
+    0..3, EDSM's own after) is smaller. With ``sinks`` every run is one with rejecting sinks."""
     acc, rej = random_labelled(seed)
     f = build_fpta(acc, rej)
-    cfg = SearchConfig(width=3, depth=4, runs=10_000)
+    cfg = SearchConfig(width=3, depth=4, runs=10_000, sinks=sinks)
     r = edsm_search_dfa(f, 0.05, cfg)
-    _, greedy = edsm_dfa(f, 0.05)
+    greedy = edsm_run(f, 0.05, sinks=sinks)[1]
     assert r.greedy_states == live_states(f, greedy) == pdfa_on_dfa(f, greedy).n_states
     assert r.states == live_states(f, r.delta) == pdfa_on_dfa(f, r.delta).n_states <= r.greedy_states
-    _, again, valid, _ = edsm_run(f, 0.05, r.choices)
+    _, again, valid, _ = edsm_run(f, 0.05, r.choices, sinks)
     assert valid and np.array_equal(again, r.delta)
     assert not r.exhausted
     for t in range(cfg.depth):
         for a in range(1, cfg.width):
             choices = (*r.choices[:t], *(0,) * (t - len(r.choices)), a)
-            _, d, ok, _ = edsm_run(f, 0.05, choices)
+            _, d, ok, _ = edsm_run(f, 0.05, choices, sinks)
             assert not ok or live_states(f, d) >= r.states, choices
     A = pdfa_on_dfa(f, r.delta)
     assert np.isneginf(A.log_prob(rej)).all() and np.isfinite(A.log_prob(acc)).all()
@@ -115,7 +117,16 @@ def test_same_data_same_result_and_bad_input():
     acc, rej = random_labelled(5)
     a, b = (learn_pdfa(acc, "edsm-search", rejected=rej) for _ in range(2))
     assert np.array_equal(a.delta, b.delta) and np.array_equal(a.P, b.P) and np.array_equal(a.F, b.F)
-    for bad in ({"width": 1}, {"depth": 0}, {"runs": 0}, {"runs": True}, {"runs": 2.0}, {"runs": 10**10}):
+    for bad in (
+        {"width": 1},
+        {"depth": 0},
+        {"runs": 0},
+        {"runs": True},
+        {"runs": 2.0},
+        {"runs": 10**10},
+        {"sinks": 1},
+        {"sinks": "yes"},
+    ):
         with pytest.raises(ValueError, match="SearchConfig"):
             SearchConfig(**bad)
     with pytest.raises(ValueError, match="for edsm-search, not edsm-hoeffding"):
@@ -140,17 +151,58 @@ def test_recorded_collects_each_search():
 def test_the_search_meets_the_check_where_edsm_hoeffding_misses_it():
     """The study's 20-state DFA target (seed 2) from 1,000 traces of each label: edsm-hoeffding's
     greedy merges give more states than the target's and miss the issue's check; the search
-    finds a smaller DFA that meets it, with every rejected training trace at probability 0."""
+    finds a smaller DFA that meets it, with every rejected training trace at probability 0; so
+    does the search with rejecting sinks."""
     from labelled import make_problem, pdfa_accepts, rates
     from study_negatives import suite
 
     p = make_problem({s.name: s for s in suite()}["dfa-20x4-s2"], n_train=1000)
     met, states = {}, {}
-    for algo in ("edsm-hoeffding", "edsm-search"):
-        A = learn_pdfa(p.train_accepted, algo, rejected=p.train_rejected)
+    for algo, search in (
+        ("edsm-hoeffding", None),
+        ("edsm-search", None),
+        ("edsm-search", SearchConfig(sinks=True)),
+    ):
+        A = learn_pdfa(p.train_accepted, algo, rejected=p.train_rejected, search=search)
         r = rates(pdfa_accepts(A, p.test_accepted), pdfa_accepts(A, p.test_rejected))
-        met[algo] = r["accepted_rate"] >= 0.99 and r["rejected_rate"] >= 0.99
-        states[algo] = A.n_states
+        key = algo + ("+sinks" if search else "")
+        met[key] = r["accepted_rate"] >= 0.99 and r["rejected_rate"] >= 0.99
+        states[key] = A.n_states
         assert not pdfa_accepts(A, p.train_rejected).any()
-    assert met == {"edsm-hoeffding": False, "edsm-search": True}
+    assert met == {"edsm-hoeffding": False, "edsm-search": True, "edsm-search+sinks": True}
     assert states["edsm-search"] < states["edsm-hoeffding"]
+    assert states["edsm-search+sinks"] < states["edsm-hoeffding"]
+
+
+@pytest.mark.parametrize("sinks", [False, True])
+def test_the_merge_oracle_replays_as_choices_and_its_states_are_the_targets(sinks):
+    """bench/merge_oracle.py on the study's dfa-10x4-s2 (1,000 traces per label), where
+    edsm-hoeffding's own merges go wrong: the oracle's ranks, replayed as edsm_run's
+    choices, give its DFA (oracle_run raises otherwise); when it made no wrong merge, every state
+    of its DFA holds the nodes of one target state only (run_tree, against the target itself);
+    and its DFA meets the check, where edsm-hoeffding's own (without sinks) does not. With sinks,
+    edsm-hoeffding's own merges are all right there: the oracle is its run."""
+    from labelled import make_problem, pdfa_accepts, rates
+    from merge_oracle import node_states, oracle_run
+    from study_negatives import suite
+
+    from automata.edsm import run_tree
+
+    p = make_problem({s.name: s for s in suite()}["dfa-10x4-s2"], n_train=1000)
+    f = build_fpta(p.train_accepted, p.train_rejected)
+    T = node_states(f, p.target)
+    delta, ranks, right = oracle_run(f, T, 0.05, sinks)
+    assert right.all()
+    # without sinks EDSM's best-scored merge is a wrong one at some decisions; with sinks never
+    assert (ranks > 0).any() != sinks
+    state = run_tree(f, delta)
+    on = (state >= 0) & (f.count > 0)
+    for q in np.unique(state[on]):
+        assert np.unique(T[on & (state == q)]).size == 1
+    A = pdfa_on_dfa(f, delta)
+    r = rates(pdfa_accepts(A, p.test_accepted), pdfa_accepts(A, p.test_rejected))
+    assert r["accepted_rate"] >= 0.99 and r["rejected_rate"] >= 0.99
+    if not sinks:  # edsm-hoeffding's own merges miss it there (with sinks they meet it)
+        own = pdfa_on_dfa(f, edsm_run(f, 0.05)[1])
+        r_own = rates(pdfa_accepts(own, p.test_accepted), pdfa_accepts(own, p.test_rejected))
+        assert r_own["accepted_rate"] < 0.99 or r_own["rejected_rate"] < 0.99

@@ -358,6 +358,34 @@ def test_runs_sets_edsm_searchs_budget_and_reports_the_search(tmp_path):
         assert not out2.exists()
 
 
+def test_sinks_gives_edsm_search_rejecting_sinks(tmp_path):
+    """--sinks: the library's search with SearchConfig(sinks=True), reported in --json as
+    search_sinks (False without it); with another learner, one error line and nothing written."""
+    from automata import PDFA, SearchConfig, isomorphic, learn_pdfa
+    from tests.automata.test_edsm import random_labelled
+
+    acc, rej = random_labelled(5)  # where the two PDFAs differ (8 and 7 states)
+    f = tmp_path / "t.abbadingo"
+    rows = [(1, t) for t in acc] + [(0, t) for t in rej]
+    f.write_text(f"{len(rows)} 3\n" + "".join(" ".join([str(a), str(len(t)), *t]) + "\n" for a, t in rows))
+    infos = {}
+    for flag in ([], ["--sinks"]):
+        out = tmp_path / f"s{len(flag)}.json"
+        args = ["spec", "learn", str(f), "--algo", "edsm-search", "--out", str(out), "--json", *flag]
+        r = runner.invoke(app, args)
+        assert r.exit_code == 0, r.output
+        infos[bool(flag)] = json.loads(r.stdout)
+        want = learn_pdfa(acc, "edsm-search", rejected=rej, search=SearchConfig(sinks=bool(flag)))
+        assert isomorphic(PDFA.load(out), want)
+    assert infos[True]["search_sinks"] is True and infos[False]["search_sinks"] is False
+    assert not isomorphic(PDFA.load(tmp_path / "s0.json"), PDFA.load(tmp_path / "s1.json"))
+    out = tmp_path / "e.json"
+    r = runner.invoke(app, ["spec", "learn", str(f), "--algo", "edsm", "--sinks", "--out", str(out)])
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.exit_code == 2 and len(lines) == 1 and "--sinks is an option of edsm-search" in lines[0]
+    assert not out.exists()
+
+
 @pytest.mark.parametrize("algo", ["edsm", "dfasat"])
 def test_select_refuses_learners_without_a_parameter(tmp_path, algo):
     p = tmp_path / "t.abbadingo"

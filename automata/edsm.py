@@ -103,8 +103,10 @@ def edsm_run(
             consistent ones (0: EDSM's, the highest score; ties in EDSM's scan order); EDSM's
             own after them (:func:`automata.kernels.edsm`). Empty: :func:`edsm_dfa`. Choices
             beyond the run's last decision are not used.
-        sinks: never merge or turn red a state that no accepted trace reaches (a *rejecting
-            sink*, :mod:`automata.edsm_search`); the DFA has no transition to it.
+        sinks: a state that no accepted trace reaches is never a blue state, the candidate of a
+            merge or of turning red (a *rejecting sink*, :mod:`automata.edsm_search`): it stays
+            out of the DFA, which has no transition to it (it may still be folded into another
+            state by a merge of its parents).
 
     Returns:
         ``(red, delta, valid, n_merges)``: as :func:`edsm_dfa`; ``valid``, False when some
@@ -118,6 +120,8 @@ def edsm_run(
     if eps is not None and (isinstance(eps, bool) or not isinstance(eps, (int, float)) or not 0 < eps <= 2):
         raise ValueError(f"eps must be a number in (0, 2], got {eps!r}")
     log_term = -1.0 if eps is None else math.sqrt(0.5 * math.log(2 / eps))  # eps 2: 0, frequencies equal
+    if not isinstance(sinks, (bool, np.bool_)):
+        raise ValueError(f"sinks must be True or False, got {sinks!r}")
     ch = np.asarray(choices, dtype=np.int64).reshape(-1)
     if (ch < 0).any():
         raise ValueError(f"choices are ranks, >= 0; got {ch.min()}")

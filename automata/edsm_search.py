@@ -30,9 +30,10 @@ DFA is consistent with every trace: as with ``edsm``, every rejected training tr
 accepted one more than 0.
 
 **Rejecting sinks** (``SearchConfig(sinks=True)``, ``lfd spec learn --algo edsm-search --sinks``;
-off by default). A blue state that no accepted trace reaches (in the automaton merged so far) is
-neither merged nor turned red in any run: it stays out of the DFA, whose transition to it is
-missing, so it rejects as a sink would. This is FlexFringe's rejecting sink (S. Verwer and C. A.
+off by default). In every run, a state that no accepted trace reaches (in the automaton merged so
+far) is never a blue state, the candidate of a merge or of turning red: it stays out of the DFA,
+whose transition to it is missing, so it rejects as a sink would (a merge of its parents may still
+fold it into another state, whose labels it then shares). This is FlexFringe's rejecting sink (S. Verwer and C. A.
 Hammerschmidt, "flexfringe: a passive automaton learning package", ICSME 2017: a state with only
 rejected traces is not a merge candidate). Near misses mostly leave the target's transitions, so
 their tails are in the target's sink; without sinks EDSM merges those tails into live states

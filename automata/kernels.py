@@ -656,7 +656,9 @@ def _edsm_fold(r, b, p, x, C, lab, K, stack, log_c, log_l, commit, live):
     """Fold blue ``b`` (the ``x``-child of red ``p``) into red ``r`` (:mod:`automata.edsm`).
 
     Returns the EDSM score (labelled nodes merged with an equal label) or -1 on a conflict (an
-    accepting and a rejecting node in one state). Without ``commit`` every change is undone."""
+    accepting and a rejecting node in one state). Without ``commit`` every change is undone.
+    ``live[n]`` (``[M]`` bool, whether accepted traces reach node ``n``'s state, for
+    :func:`edsm`'s sinks) is updated by a committed fold only, and never undone."""
     K = C.shape[1]
     n_c = 0
     n_l = 0
@@ -809,9 +811,10 @@ def _edsm_setup(first_child, n_children, sym, stops, neg, K, count, use_h):
     """The prefix tree as :func:`edsm` merges it, and the logs its folds undo with: ``(C, lab,
     live, cnt, stp, ec, log_n, log_e, stack, log_c, log_l)``. ``C[n, x]``, the ``x``-child of
     node ``n`` (-1 if none); ``lab[n]``, 1 where an accepted trace ends, 2 where only rejected
-    ones do, else 0; ``live[n]``, whether an accepted trace reaches it; ``cnt``, ``stp`` and
-    ``ec`` (``edsm-hoeffding``'s counts, one row when ``use_h`` is False): the accepted traces
-    arriving at, ending at and leaving each node on each symbol."""
+    ones do, else 0; ``live[n]``, whether an accepted trace reaches it; ``cnt`` and ``stp``
+    (``[M]``) and ``ec`` (``[M, K]``; one row when ``use_h`` is False, as the logs ``log_n`` and
+    ``log_e``): ``edsm-hoeffding``'s counts, the accepted traces arriving at, ending at and leaving
+    each node on each symbol."""
     M = first_child.shape[0]
     cnt = count.copy()
     stp = stops.copy()

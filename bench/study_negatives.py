@@ -226,7 +226,7 @@ def main(
             for r in run_one(spec, n_train, aalpy_edsm=aalpy_edsm, learners=learners):
                 rows.append(r)
                 print(
-                    f"{r['target']:>16} N={n_train:>6} len {r['mean_length']:6.1f} {r['learner']:>16}: "
+                    f"{r['target']:>16} N={n_train:>6} len {r['mean_length']:6.1f} {r['learner']:>17}: "
                     f"accepted {r['accepted_rate']:.3f} rejected {r['rejected_rate']:.3f} "
                     f"BCR {r['bcr']:.3f} ({r['learned_states']} states, {r['seconds']:.2f} s; "
                     f"traces show {r['ceiling_support']:.3f} / {r['ceiling_any_trace']:.3f})"

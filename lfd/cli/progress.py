@@ -77,7 +77,7 @@ def train_and_report(learner, title: str, demos, spec, config, summary, run: Tra
     ``run.json_``, else the one line ``summary(result, metrics)``."""
     from lfd.cli import continues_from
 
-    if run.resume:
+    if run.resume and learner.resumes:  # the others start over when run again
         continues_from(run.out)
     with progress_bar(title, learner.budget(config)) as bar:
         res = learner.train(

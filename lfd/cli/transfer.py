@@ -39,7 +39,7 @@ def multipolar(
     episodes: int = typer.Option(
         0, "--episodes", callback=episodes_at_most, help="MiniGrid evaluation episodes after training"
     ),
-    resume: bool = typer.Option(True, "--resume/--no-resume", help="continue a finished run in OUT"),
+    resume: bool = typer.Option(True, "--resume/--no-resume", help="read back a finished run in OUT"),
     overwrite: bool = typer.Option(False, "--overwrite", help="replace a run of other settings in OUT"),
     json_: bool = typer.Option(False, "--json", help="print JSON"),
 ) -> None:

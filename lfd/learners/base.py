@@ -353,8 +353,9 @@ class Learner(ABC):
     """A method that learns a policy (see the module docstring).
 
     Subclasses set ``Config`` (a frozen dataclass), ``summary`` (one line),
-    ``uses_demos`` (False for the expert, which learns from the reward) and ``multi_layout``
-    (True for a learner that learns from demonstrations on several layouts), and
+    ``uses_demos`` (False for the expert, which learns from the reward), ``multi_layout``
+    (True for a learner that learns from demonstrations on several layouts) and ``resumes``
+    (True for one whose :meth:`fit` continues from the checkpoints in ``out``), and
     implement :meth:`fit` (and :meth:`learns_from_failures` to be given recorded failures).
     """
 
@@ -365,6 +366,9 @@ class Learner(ABC):
     # layouts' observations, synthesis from all their traces; a learner on one layout's model
     # (MCE-IRL) refuses them
     multi_layout: ClassVar[bool] = False
+    # whether an interrupted fit continues from its checkpoints in out when run again (the
+    # expert, GAIL); the others start over, and a finished run of any learner is read back
+    resumes: ClassVar[bool] = False
 
     def learns_from_failures(self, config: Any) -> bool:
         """Whether :meth:`fit` is given the episodes recorded as failures

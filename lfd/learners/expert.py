@@ -167,6 +167,7 @@ class PPOExpert(Learner):
     Config = ExpertConfig
     summary = "PPO on the environment's reward (the demonstrator)"
     uses_demos = False
+    resumes = True
 
     def describe(self, config: ExpertConfig) -> dict:
         return {**asdict(config), "ppo": asdict(config.ppo())}

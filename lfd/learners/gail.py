@@ -352,6 +352,7 @@ class GAILLearner(Learner):
     Config = GAILConfig
     summary = "generative adversarial imitation learning (fixed horizon, BC warm start)"
     multi_layout = True  # on the union of the demonstrations' layouts
+    resumes = True  # from its checkpoints (module docstring)
 
     def budget(self, config: GAILConfig) -> int:
         return config.total_timesteps // config.gen_train_timesteps * config.gen_train_timesteps

@@ -59,6 +59,8 @@ def test_rank_zero_is_edsm(eps):
         assert valid and np.array_equal(d, d2)
     with pytest.raises(ValueError, match="ranks"):
         edsm_run(f, eps, (0, -1))
+    with pytest.raises(ValueError, match="sinks must be True or False"):
+        edsm_run(f, eps, (), "no")
 
 
 @pytest.mark.parametrize("sinks", [False, True])

@@ -300,6 +300,18 @@ def test_an_interrupt_exits_130_with_one_line(monkeypatch, tmp_path):
     # with --no-resume, a rerun starts over: the line does not promise to continue
     r = run("expert", "train", ENV, "--out", tmp_path / "e", "--timesteps", "256", "--no-resume")
     assert r.exit_code == 130 and r.stderr.strip() == "interrupted"
+    # GAIL continues from its checkpoints; BC, which keeps none, starts over
+    from lfd.learners import bc, gail
+
+    monkeypatch.setattr(gail.GAILLearner, "fit", interrupted)
+    monkeypatch.setattr(bc.BC, "fit", interrupted)
+    demos = tmp_path / "d"
+    assert run("demos", "record", "oracle", "--env", ENV, "-n", "2", "--out", demos).exit_code == 0
+    r = run("imitate", "gail", demos, "--out", tmp_path / "g")
+    want = f"interrupted: the same command again continues from {tmp_path / 'g'} (--no-resume starts over)"
+    assert r.exit_code == 130 and r.stderr.strip() == want, r.stderr
+    r = run("imitate", "bc", demos, "--out", tmp_path / "b")
+    assert r.exit_code == 130 and r.stderr.strip() == "interrupted", r.stderr
     # a command that does not resume says only that it was interrupted
     from lfd.cli import spec as spec_cli
 

@@ -62,7 +62,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from automata.edsm import edsm_run, pdfa_on_dfa, run_tree
+from automata.edsm import LR_ALPHA, edsm_run, pdfa_on_dfa, run_tree
 from automata.fpta import FPTA
 from automata.pdfa import PDFA
 from automata.recording import Recorder
@@ -87,20 +87,26 @@ class SearchConfig:
             :data:`MAX_RUNS`; 1 is EDSM alone).
         sinks: every run keeps the states that no accepted trace reaches out of its merges
             (rejecting sinks, module docstring); off by default.
+        lr: every run is ``edsm-lr``'s (:mod:`automata.edsm`: the likelihood-ratio test at
+            :data:`automata.edsm.LR_ALPHA` instead of the Hoeffding test, and the score takes off
+            the traces expected on the transitions one side lacks); ``eps`` is then not used.
+            Off by default.
     """
 
     width: int = 3
     depth: int = 40
     runs: int = 300
     sinks: bool = False
+    lr: bool = False
 
     def __post_init__(self) -> None:
         for name, low in (("width", 2), ("depth", 1), ("runs", 1)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not low <= v <= MAX_RUNS:
                 raise ValueError(f"SearchConfig.{name} must be an integer in {low}..{MAX_RUNS}, got {v!r}")
-        if not isinstance(self.sinks, (bool, np.bool_)):
-            raise ValueError(f"SearchConfig.sinks must be True or False, got {self.sinks!r}")
+        for name in ("sinks", "lr"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise ValueError(f"SearchConfig.{name} must be True or False, got {getattr(self, name)!r}")
 
 
 @dataclass(frozen=True)
@@ -145,7 +151,7 @@ def edsm_search_dfa(fpta: FPTA, eps: float | None = 0.05, config: SearchConfig |
     Args:
         fpta: from ``build_fpta(accepted, rejected)``.
         eps: the EDSM of the runs: a number in ``(0, 2]`` for ``edsm-hoeffding``'s (default 0.05),
-            None for plain ``edsm``.
+            None for plain ``edsm`` (not used with ``config.lr``).
         config: the bounds (:class:`SearchConfig`; default ``SearchConfig()``).
 
     The result is also added to every open :func:`recorded` list.
@@ -158,7 +164,10 @@ def _search(fpta: FPTA, eps: float | None, config: SearchConfig | None) -> Searc
     if not isinstance(cfg, SearchConfig):
         raise ValueError(f"config must be an automata.SearchConfig, got {cfg!r}")
     sinks = bool(cfg.sinks)
-    _, delta, _, merges = edsm_run(fpta, eps, sinks=sinks)
+    lr = LR_ALPHA if cfg.lr else None
+    if lr is not None:
+        eps = None  # edsm-lr's test replaces the Hoeffding test
+    _, delta, _, merges = edsm_run(fpta, eps, sinks=sinks, lr=lr)
     best, current, runs = delta, (), 1
     greedy = size = live_states(fpta, delta)
     exhausted = False
@@ -174,7 +183,7 @@ def _search(fpta: FPTA, eps: float | None, config: SearchConfig | None) -> Searc
                     exhausted = True
                     break
                 choices = (*current[:t], *(0,) * (t - len(current)), a)
-                _, d, valid, m = edsm_run(fpta, eps, choices, sinks)
+                _, d, valid, m = edsm_run(fpta, eps, choices, sinks, lr)
                 runs += 1
                 if not valid:
                     continue

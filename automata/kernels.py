@@ -715,14 +715,23 @@ def _edsm_fold(r, b, p, x, C, lab, K, stack, log_c, log_l, commit, live):
 
 
 @njit(cache=True, nogil=True)
-def _edsm_fold_h(r, b, p, x, C, lab, stack, log_c, log_l, commit, cnt, stp, ec, log_n, log_e, log_term):
+def _edsm_fold_h(r, b, p, x, C, lab, stack, log_c, log_l, commit, cnt, stp, ec, log_n, log_e, log_term, chi):
     """:func:`_edsm_fold` that also refuses (-1) the merge when a folded pair ``(q, n)`` fails
     ALERGIA's Hoeffding test on the current automaton's accepted-trace counts (``cnt``: traces
     arriving, ``stp``: ending, ``ec[q, y]``: taking edge ``y``), which the fold adds up (and logs,
     to undo them with the rest), and whose score also adds ``min(cnt[q], cnt[n])`` for every pair
     the test passed (the accepted traces' evidence for the merge; a pair where either count is 0
-    is not tested and adds nothing)."""
+    is not tested and adds nothing).
+
+    ``chi`` (``[K + 2]`` float; empty for the Hoeffding test): ``edsm-lr``'s test and score
+    (:mod:`automata.edsm`). The pair's counts are tested with the likelihood-ratio (G) test
+    instead, refused when ``G > chi[d]`` for ``d`` degrees of freedom (the outcomes, the stop
+    and the symbols, either count has, less one; not tested when ``d == 0``), and the score takes
+    off, for every symbol only one of the two has, the traces the other would be expected to
+    have taken on it (its count times the frequency on the side that has it), so it may be below
+    0. Returns the score as a float, ``-inf`` on a refusal or a conflict."""
     K = C.shape[1]
+    use_lr = chi.shape[0] > 0
     n_l = 0
     n_n = 0
     n_e = 0
@@ -733,7 +742,7 @@ def _edsm_fold_h(r, b, p, x, C, lab, stack, log_c, log_l, commit, cnt, stp, ec, 
     stack[0, 0] = r
     stack[0, 1] = b
     top = 1
-    score = 0
+    score = 0.0
     ok = True
     while top > 0:
         top -= 1
@@ -742,16 +751,38 @@ def _edsm_fold_h(r, b, p, x, C, lab, stack, log_c, log_l, commit, cnt, stp, ec, 
         n1 = cnt[q]
         n2 = cnt[n]
         if n1 > 0 and n2 > 0:
-            bound = (math.sqrt(1 / n1) + math.sqrt(1 / n2)) * log_term
-            if abs(stp[q] / n1 - stp[n] / n2) > bound:
-                ok = False
-                break
-            for y in range(K):
-                if abs(ec[q, y] / n1 - ec[n, y] / n2) > bound:
+            if use_lr:
+                g = 0.0
+                dof = -1
+                for y in range(K + 1):
+                    a1 = ec[q, y] if y < K else stp[q]
+                    a2 = ec[n, y] if y < K else stp[n]
+                    if a1 > 0:
+                        g += a1 * math.log(a1 / n1)
+                    if a2 > 0:
+                        g += a2 * math.log(a2 / n2)
+                    if a1 + a2 > 0:
+                        g -= (a1 + a2) * math.log((a1 + a2) / (n1 + n2))
+                        dof += 1
+                    if y < K:
+                        if a1 > 0 and a2 == 0:
+                            score -= n2 * a1 / n1
+                        elif a2 > 0 and a1 == 0:
+                            score -= n1 * a2 / n2
+                if dof > 0 and 2 * g > chi[dof]:
                     ok = False
                     break
-            if not ok:
-                break
+            else:
+                bound = (math.sqrt(1 / n1) + math.sqrt(1 / n2)) * log_term
+                if abs(stp[q] / n1 - stp[n] / n2) > bound:
+                    ok = False
+                    break
+                for y in range(K):
+                    if abs(ec[q, y] / n1 - ec[n, y] / n2) > bound:
+                        ok = False
+                        break
+                if not ok:
+                    break
             score += min(n1, n2)
         ln = lab[n]
         if ln != 0:
@@ -803,7 +834,7 @@ def _edsm_fold_h(r, b, p, x, C, lab, stack, log_c, log_l, commit, cnt, stp, ec, 
         for i in range(n_e - 1, -1, -1):
             f = log_e[i, 0]
             ec[f // K, f % K] = log_e[i, 1]
-    return score if ok else -1
+    return score if ok else -np.inf
 
 
 @njit(cache=True, nogil=True)
@@ -887,7 +918,7 @@ def _edsm_delta(C, red, R):
 
 
 @njit(cache=True, nogil=True)
-def edsm(first_child, n_children, sym, stops, neg, K, count, log_term, choices, sinks):
+def edsm(first_child, n_children, sym, stops, neg, K, count, log_term, choices, sinks, chi):
     """Blue-fringe evidence-driven state merging on a labelled prefix tree (:mod:`automata.edsm`).
 
     ``log_term < 0``: plain EDSM (:func:`_edsm_fold`). ``log_term >= 0``: ``edsm-hoeffding``
@@ -895,6 +926,12 @@ def edsm(first_child, n_children, sym, stops, neg, K, count, log_term, choices, 
     pair the fold meets fails ALERGIA's Hoeffding test on the merged automaton's accepted-trace
     counts (``count[n]``: accepted traces through node ``n``), and the score adds, for every pair
     the test passed, the smaller of the two counts.
+
+    ``chi`` (``[K + 2]``; empty for the other two): ``edsm-lr``, whose folds test the counts with
+    the likelihood-ratio test at the thresholds ``chi`` instead of Hoeffding's (``log_term`` is not
+    used) and whose score takes off the traces expected on the transitions one side lacks
+    (:func:`_edsm_fold_h`). Scores are floats; a merge is consistent when its score is above
+    ``-inf``.
 
     ``choices`` (``[D]``, for :mod:`automata.edsm_search`): at merge decision ``t < D`` (rounds
     that end in a merge, not in a promotion, counted from 0), the merge made is the
@@ -913,7 +950,7 @@ def edsm(first_child, n_children, sym, stops, neg, K, count, log_term, choices, 
     stops there, and ``red`` and ``delta`` are not a result), and ``n_merges``, the run's merge
     decisions."""
     M = first_child.shape[0]
-    use_h = log_term >= 0
+    use_h = log_term >= 0 or chi.shape[0] > 0
     C, lab, live, cnt, stp, ec, log_n, log_e, stack, log_c, log_l = _edsm_setup(
         first_child, n_children, sym, stops, neg, K, count, use_h
     )
@@ -927,7 +964,8 @@ def edsm(first_child, n_children, sym, stops, neg, K, count, log_term, choices, 
     D = choices.shape[0]
     n_merges = 0
     valid = True
-    cand = np.empty((M * 4 + 16 if D > 0 else 1, 5), dtype=np.int64)
+    cand = np.empty((M * 4 + 16 if D > 0 else 1, 4), dtype=np.int64)  # b, r, p, y
+    cand_s = np.empty(cand.shape[0])  # their scores
     it = 0
     while True:
         it += 1
@@ -935,7 +973,7 @@ def edsm(first_child, n_children, sym, stops, neg, K, count, log_term, choices, 
         if nb == 0:
             break
         order = np.argsort(blues[:nb, 0])
-        best = -1
+        best = -np.inf
         best_b = -1
         best_r = -1
         best_p = -1
@@ -947,7 +985,7 @@ def edsm(first_child, n_children, sym, stops, neg, K, count, log_term, choices, 
             b = blues[order[k], 0]
             p = blues[order[k], 1]
             y = blues[order[k], 2]
-            b_best = -1
+            b_best = -np.inf
             for i in range(R):
                 if use_h:
                     s = _edsm_fold_h(
@@ -967,21 +1005,26 @@ def edsm(first_child, n_children, sym, stops, neg, K, count, log_term, choices, 
                         log_n,
                         log_e,
                         log_term,
+                        chi,
                     )
                 else:
-                    s = _edsm_fold(red[i], b, p, y, C, lab, K, stack, log_c, log_l, False, live)
+                    si = _edsm_fold(red[i], b, p, y, C, lab, K, stack, log_c, log_l, False, live)
+                    s = float(si) if si >= 0 else -np.inf
                 if s > b_best:
                     b_best = s
-                if deviate and s >= 0:
+                if deviate and s > -np.inf:
                     if n_cand == cand.shape[0]:
-                        grown = np.empty((2 * n_cand, 5), dtype=np.int64)
+                        grown = np.empty((2 * n_cand, 4), dtype=np.int64)
                         grown[:n_cand] = cand
                         cand = grown
-                    cand[n_cand, 0] = s
-                    cand[n_cand, 1] = b
-                    cand[n_cand, 2] = red[i]
-                    cand[n_cand, 3] = p
-                    cand[n_cand, 4] = y
+                        grown_s = np.empty(2 * n_cand)
+                        grown_s[:n_cand] = cand_s
+                        cand_s = grown_s
+                    cand_s[n_cand] = s
+                    cand[n_cand, 0] = b
+                    cand[n_cand, 1] = red[i]
+                    cand[n_cand, 2] = p
+                    cand[n_cand, 3] = y
                     n_cand += 1
                 if s > best:
                     best = s
@@ -989,7 +1032,7 @@ def edsm(first_child, n_children, sym, stops, neg, K, count, log_term, choices, 
                     best_r = red[i]
                     best_p = p
                     best_x = y
-            if b_best < 0:
+            if b_best == -np.inf:
                 is_red[b] = True
                 red[R] = b
                 R += 1
@@ -998,15 +1041,15 @@ def edsm(first_child, n_children, sym, stops, neg, K, count, log_term, choices, 
         if not promoted:
             if deviate:
                 # the choices[n_merges]-th best merge (score descending, then the scan's order)
-                rank = np.argsort(-cand[:n_cand, 0], kind="mergesort")
+                rank = np.argsort(-cand_s[:n_cand], kind="mergesort")
                 if choices[n_merges] >= n_cand:
                     valid = False
                     break
                 j = rank[choices[n_merges]]
-                best_b = cand[j, 1]
-                best_r = cand[j, 2]
-                best_p = cand[j, 3]
-                best_x = cand[j, 4]
+                best_b = cand[j, 0]
+                best_r = cand[j, 1]
+                best_p = cand[j, 2]
+                best_x = cand[j, 3]
             n_merges += 1
             if use_h:
                 _edsm_fold_h(
@@ -1026,6 +1069,7 @@ def edsm(first_child, n_children, sym, stops, neg, K, count, log_term, choices, 
                     log_n,
                     log_e,
                     log_term,
+                    chi,
                 )
             else:
                 _edsm_fold(best_r, best_b, best_p, best_x, C, lab, K, stack, log_c, log_l, True, live)

@@ -57,6 +57,9 @@ Learners (:class:`Algo`):
   rejected training trace has probability 0. Its bounds are ``search``
   (:class:`automata.edsm_search.SearchConfig`: at most 300 runs of EDSM by default), and it costs
   up to that many times ``edsm-hoeffding``'s time (README, "Accepted and rejected traces").
+  ``SearchConfig(sinks=True, lr=True)`` makes every run ``edsm-lr``'s with rejecting sinks
+  (:mod:`automata.edsm`: a likelihood-ratio test instead of the Hoeffding test, ``eps`` unused),
+  the learner that meets the issue's check on the most known targets at 1,000 traces per label.
 * ``dfasat``: exact identification (:mod:`automata.dfasat`; Heule and Verwer, ICGI 2010):
   the *smallest* DFA consistent with the accepted and rejected traces, found by a SAT
   solver on a growing part of the prefix tree, with the accepted traces' frequencies on

@@ -65,7 +65,8 @@ def node_states(fpta, target) -> np.ndarray:
 def _oracle(first_child, n_children, sym, stops, neg, K, count, log_term, sinks, T):
     """``edsm-hoeffding`` (``automata.kernels.edsm`` with ``log_term >= 0``) whose merge at each
     decision is the highest-scored consistent one between nodes of one target class ``T`` (EDSM's
-    own when there is none); returns ``(red, delta, ranks, right)`` per decision."""
+    own when there is none); returns ``(red, delta, ranks, right, lone)`` per decision (``lone``:
+    EDSM's own merge was wrong, and its blue state's class had no red state)."""
     M = first_child.shape[0]
     C, lab, live, cnt, stp, ec, log_n, log_e, stack, log_c, log_l = _edsm_setup(
         first_child, n_children, sym, stops, neg, K, count, True
@@ -77,9 +78,12 @@ def _oracle(first_child, n_children, sym, stops, neg, K, count, log_term, sinks,
     R = 1
     seen = np.full(M, -1, dtype=np.int64)
     blues = np.empty((M, 3), dtype=np.int64)
-    cand = np.empty((M * 4 + 16, 6), dtype=np.int64)  # score, b, r, p, y, right
+    cand = np.empty((M * 4 + 16, 6), dtype=np.int64)  # (unused), b, r, p, y, right
+    cand_s = np.empty(cand.shape[0])  # their scores
+    no_lr = np.zeros(0)
     ranks = np.empty(M, dtype=np.int64)
     right = np.empty(M, dtype=np.bool_)
+    lone = np.zeros(M, dtype=np.bool_)
     n_dec = 0
     it = 0
     while True:
@@ -94,26 +98,45 @@ def _oracle(first_child, n_children, sym, stops, neg, K, count, log_term, sinks,
             b = blues[order[k], 0]
             p = blues[order[k], 1]
             y = blues[order[k], 2]
-            b_best = -1
+            b_best = -np.inf
             for i in range(R):
                 s = _edsm_fold_h(
-                    red[i], b, p, y, C, lab, stack, log_c, log_l, False, cnt, stp, ec, log_n, log_e, log_term
+                    red[i],
+                    b,
+                    p,
+                    y,
+                    C,
+                    lab,
+                    stack,
+                    log_c,
+                    log_l,
+                    False,
+                    cnt,
+                    stp,
+                    ec,
+                    log_n,
+                    log_e,
+                    log_term,
+                    no_lr,
                 )
                 if s > b_best:
                     b_best = s
-                if s >= 0:
+                if s > -np.inf:
                     if n_cand == cand.shape[0]:
                         grown = np.empty((2 * n_cand, 6), dtype=np.int64)
                         grown[:n_cand] = cand
                         cand = grown
-                    cand[n_cand, 0] = s
+                        grown_s = np.empty(2 * n_cand)
+                        grown_s[:n_cand] = cand_s
+                        cand_s = grown_s
+                    cand_s[n_cand] = s
                     cand[n_cand, 1] = b
                     cand[n_cand, 2] = red[i]
                     cand[n_cand, 3] = p
                     cand[n_cand, 4] = y
                     cand[n_cand, 5] = 1 if T[red[i]] == T[b] else 0
                     n_cand += 1
-            if b_best < 0:
+            if b_best == -np.inf:
                 is_red[b] = True
                 red[R] = b
                 R += 1
@@ -121,7 +144,7 @@ def _oracle(first_child, n_children, sym, stops, neg, K, count, log_term, sinks,
                 break
         if promoted:
             continue
-        rank = np.argsort(-cand[:n_cand, 0], kind="mergesort")  # the kernel's ranking
+        rank = np.argsort(-cand_s[:n_cand], kind="mergesort")  # the kernel's ranking
         pick = 0
         for j in range(n_cand):
             if cand[rank[j], 5] == 1:
@@ -129,6 +152,13 @@ def _oracle(first_child, n_children, sym, stops, neg, K, count, log_term, sinks,
                 break
         ranks[n_dec] = pick
         right[n_dec] = cand[rank[pick], 5] == 1
+        if pick > 0:  # EDSM's own is wrong: is its blue state's target state without a red one?
+            b0 = cand[rank[0], 1]
+            lone[n_dec] = True
+            for i in range(R):
+                if T[red[i]] == T[b0]:
+                    lone[n_dec] = False
+                    break
         n_dec += 1
         j = rank[pick]
         _edsm_fold_h(
@@ -148,22 +178,24 @@ def _oracle(first_child, n_children, sym, stops, neg, K, count, log_term, sinks,
             log_n,
             log_e,
             log_term,
+            no_lr,
         )
     delta = _edsm_delta(C, red, R)
-    return red[:R].copy(), delta, ranks[:n_dec].copy(), right[:n_dec].copy()
+    return red[:R].copy(), delta, ranks[:n_dec].copy(), right[:n_dec].copy(), lone[:n_dec].copy()
 
 
 def oracle_run(fpta, T: np.ndarray, eps: float = 0.05, sinks: bool = False):
     """The oracle's run (module docstring) on a labelled prefix tree whose nodes lie in the target
-    classes ``T`` (:func:`node_states`): ``(delta, ranks, right)``, the DFA, the rank of each
-    decision's merge and whether it was right. Checked: the ranks, replayed as
+    classes ``T`` (:func:`node_states`): ``(delta, ranks, right, lone)``, the DFA, the rank of
+    each decision's merge, whether it was right, and whether EDSM's own merge there was a wrong one
+    of a blue state whose target class had no red state yet (which should have turned red). Checked: the ranks, replayed as
     :func:`automata.edsm.edsm_run`'s choices, give the same DFA."""
     from automata.edsm import edsm_run
 
     K = max(len(fpta.alphabet), 1)
     neg = fpta.rejected if fpta.rejected is not None else np.zeros(fpta.n_nodes, dtype=np.int64)
     log_term = math.sqrt(0.5 * math.log(2 / eps))
-    _, delta, ranks, right = _oracle(
+    _, delta, ranks, right, lone = _oracle(
         fpta.first_child,
         fpta.n_children,
         fpta.sym,
@@ -178,7 +210,7 @@ def oracle_run(fpta, T: np.ndarray, eps: float = 0.05, sinks: bool = False):
     _, again, valid, n = edsm_run(fpta, eps, ranks, sinks)
     if not (valid and n == len(ranks) and np.array_equal(again, delta)):
         raise RuntimeError("the oracle's ranks replayed as choices give another DFA (a bug)")
-    return delta, ranks, right
+    return delta, ranks, right, lone
 
 
 def study(name: str, n_train: int = 1000, sinks: bool = False) -> dict:
@@ -202,7 +234,7 @@ def study(name: str, n_train: int = 1000, sinks: bool = False) -> dict:
         "target_states": int(np.unique(T[T >= 0]).size),
     }
     own = edsm_run(f, 0.05, (), sinks)[1]
-    delta, ranks, right = oracle_run(f, T, 0.05, sinks)
+    delta, ranks, right, lone = oracle_run(f, T, 0.05, sinks)
     for key, d in (("edsm_hoeffding", own), ("oracle", delta)):
         A = pdfa_on_dfa(f, d)
         r = rates(pdfa_accepts(A, p.test_accepted), pdfa_accepts(A, p.test_rejected))
@@ -213,6 +245,7 @@ def study(name: str, n_train: int = 1000, sinks: bool = False) -> dict:
         first_departure=int(np.argmax(ranks > 0)) if (ranks > 0).any() else None,
         departures_in_first_40=int((ranks[:40] > 0).sum()),
         largest_rank=int(ranks.max()) if len(ranks) else 0,
+        departures_without_red=int(lone.sum()),
         wrong_merges=int((~right).sum()),
     )
     return out
@@ -236,7 +269,8 @@ def main() -> None:
             f"edsm-hoeffding {e['states']} states {e['accepted_rate']:.3f} / {e['rejected_rate']:.3f}; "
             f"oracle {o['states']} states {o['accepted_rate']:.3f} / {o['rejected_rate']:.3f}, "
             f"{o['departures']} of {o['decisions']} decisions off EDSM's own (first at {o['first_departure']}, "
-            f"{o['departures_in_first_40']} in the first 40, rank up to {o['largest_rank']}), "
+            f"{o['departures_in_first_40']} in the first 40, rank up to {o['largest_rank']}; "
+            f"at {o['departures_without_red']} EDSM's blue state had no red state of its target state), "
             f"{o['wrong_merges']} wrong merges"
         )
 

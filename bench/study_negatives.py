@@ -16,6 +16,9 @@ these learners on the same data, side by side:
   EDSM's own size (``greedy_states``, the states of its PDFA) and whether the budget ran out (``exhausted``);
 * ``edsm-search-sinks``: the same with rejecting sinks (``SearchConfig(sinks=True)``, ``lfd spec
   learn --sinks``): no run merges a state that no accepted trace reaches;
+* ``edsm-search-sinks-lr``: the same, every run also ``edsm-lr``'s (``SearchConfig(sinks=True,
+  lr=True)``, ``lfd spec learn --sinks --lr``): the likelihood-ratio test instead of the
+  Hoeffding test, and the transitions one side lacks count against a merge (:mod:`automata.edsm`);
 * ``dfasat``: the smallest consistent DFA by SAT (:mod:`automata.dfasat`; the same as
   ``learn_pdfa(..., "dfasat", rejected=...)``, called through :func:`automata.dfasat.dfasat_dfa`
   to record whether it was proved the smallest, ``exact``, or the conflict budget ran out and it
@@ -80,6 +83,7 @@ LEARNERS = (
     "edsm-hoeffding",
     "edsm-search",
     "edsm-search-sinks",
+    "edsm-search-sinks-lr",
     "dfasat",
     "alergia-negative",
     "rpni",
@@ -155,11 +159,12 @@ def run_one(
                 return pdfa_on_dfa(fpta, sat.delta)
 
             m, secs = timed(smallest)
-        elif name in ("edsm-search", "edsm-search-sinks"):
+        elif name in ("edsm-search", "edsm-search-sinks", "edsm-search-sinks-lr"):
 
             def searched(name=name):
                 fpta = build_fpta(acc, rej)
-                found[name] = edsm_search_dfa(fpta, 0.05, SearchConfig(sinks=name == "edsm-search-sinks"))
+                cfg = SearchConfig(sinks=name != "edsm-search", lr=name == "edsm-search-sinks-lr")
+                found[name] = edsm_search_dfa(fpta, 0.05, cfg)
                 return pdfa_on_dfa(fpta, found[name].delta)
 
             m, secs = timed(searched)

@@ -106,6 +106,13 @@ def learn(
         help="edsm-search only: keep the states no accepted trace reaches (rejecting sinks) out of "
         "the merges; faster, and on the known targets as good (README)",
     ),
+    lr: bool = typer.Option(
+        False,
+        "--lr",
+        help="edsm-search only: every run is edsm-lr's (a likelihood-ratio test instead of the "
+        "Hoeffding test, and the transitions one side lacks count against a merge); with --sinks, "
+        "the learner that meets the check on the most known targets (README)",
+    ),
     json_: bool = typer.Option(False, "--json"),
 ) -> None:
     """Learn a PDFA from a trace file."""
@@ -136,15 +143,20 @@ def learn(
     search = None
     if runs is not None and algo is not Algo.edsm_search:
         fail(f"--runs is edsm-search's budget; --algo {algo.value} has none")
-    if sinks and algo is not Algo.edsm_search:
-        fail(f"--sinks is an option of edsm-search; --algo {algo.value} has none")
+    for flag, given in (("--sinks", sinks), ("--lr", lr)):
+        if given and algo is not Algo.edsm_search:
+            fail(f"{flag} is an option of edsm-search; --algo {algo.value} has none")
+    if lr and eps is not None:
+        fail("--eps is the level of edsm-search's Hoeffding test, which --lr replaces; give one of them")
     if algo is Algo.edsm_search:
         from automata import SearchConfig
         from automata.edsm_search import MAX_RUNS
 
         if runs is not None and not 1 <= runs <= MAX_RUNS:
             fail(f"--runs must be in 1..{MAX_RUNS}, got {runs}")
-        search = SearchConfig(sinks=sinks) if runs is None else SearchConfig(runs=runs, sinks=sinks)
+        search = (
+            SearchConfig(sinks=sinks, lr=lr) if runs is None else SearchConfig(runs=runs, sinks=sinks, lr=lr)
+        )
     eps_value = _eps_or_fail(eps)  # checked before the file is read, so it is the one error line
     if eps_value is not None and algo in PARAMETERLESS:
         fail(f"--eps: {algo.value} has no parameter; --eps is for the learners that have one")
@@ -222,6 +234,7 @@ def learn(
         "search_greedy_states": searches[-1].greedy_states if searches else None,
         "search_exhausted": searches[-1].exhausted if searches else None,
         "search_sinks": search.sinks if search else None,
+        "search_lr": search.lr if search else None,
         "learn_seconds": secs,
         **summary(A, 3),
     }

@@ -17,7 +17,7 @@ from automata.edsm import edsm_dfa, edsm_run, run_tree
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
 
 
-def reference(accepted, rejected, eps=None, choices=(), stats=None, sinks=False):
+def reference(accepted, rejected, eps=None, choices=(), stats=None, sinks=False, lr=None):
     """Blue-fringe EDSM written plainly (nodes are prefixes; every candidate merge is made on a
     deep copy): returns ``(red prefixes in the order they turned red, delta as {(i, x): j})``, or
     None when a decision ``t`` has at most ``choices[t]`` consistent merges.
@@ -32,7 +32,12 @@ def reference(accepted, rejected, eps=None, choices=(), stats=None, sinks=False)
     count to the score.
 
     ``sinks``: a state that no accepted trace reaches (its ``n``, added up as states fold, is 0)
-    is never a blue state, and the DFA has no transition to it."""
+    is never a blue state, and the DFA has no transition to it.
+
+    ``lr``, a level: ``edsm-lr``: the pair's counts pass the likelihood-ratio test instead
+    (``2 * sum c log(c / E) <= chi2.isf(lr, d)`` over the outcomes either side has, ``d`` their
+    number less one), and the score takes off, for each symbol one side took and the other did
+    not, the other's count times the first's frequency of it."""
     acc, rej = set(map(tuple, accepted)), set(map(tuple, rejected))
     mult = Counter(map(tuple, accepted))
     arrive, end, take = Counter(), Counter(), Counter()
@@ -43,6 +48,8 @@ def reference(accepted, rejected, eps=None, choices=(), stats=None, sinks=False)
         for j in range(len(t)):
             take[t[:j], t[j]] += k
     bound = None if eps is None else math.sqrt(0.5 * math.log(2 / eps))
+    if lr is not None:
+        from scipy.stats import chi2
     alphabet = sorted({x for t in acc | rej for x in t})
     xi = {x: i for i, x in enumerate(alphabet)}
     kids, label = {(): {}}, {}
@@ -64,9 +71,24 @@ def reference(accepted, rejected, eps=None, choices=(), stats=None, sinks=False)
         while stack:
             q, n = stack.pop()
             n1, n2 = cn["n"][q], cn["n"][n]
-            if bound is not None and n1 > 0 and n2 > 0:
+            pairs = [(cn["f"][q], cn["f"][n])] + [(cn["e"][q, y], cn["e"][n, y]) for y in alphabet]
+            if lr is not None and n1 > 0 and n2 > 0:
+                seen = [(f1, f2) for f1, f2 in pairs if f1 + f2 > 0]
+                g = 0.0
+                for f1, f2 in seen:  # observed against expected under one distribution
+                    for f, m in ((f1, n1), (f2, n2)):
+                        if f > 0:
+                            g += f * math.log(f / (m * (f1 + f2) / (n1 + n2)))
+                if len(seen) > 1 and 2 * g > chi2.isf(lr, len(seen) - 1):
+                    return None
+                for f1, f2 in pairs[1:]:
+                    if f1 > 0 and f2 == 0:
+                        score -= n2 * f1 / n1
+                    elif f2 > 0 and f1 == 0:
+                        score -= n1 * f2 / n2
+                score += min(n1, n2)
+            elif bound is not None and n1 > 0 and n2 > 0:
                 tol = bound * (1 / math.sqrt(n1) + 1 / math.sqrt(n2))
-                pairs = [(cn["f"][q], cn["f"][n])] + [(cn["e"][q, y], cn["e"][n, y]) for y in alphabet]
                 if any(abs(f1 / n1 - f2 / n2) > tol for f1, f2 in pairs):
                     return None
                 score += min(n1, n2)
@@ -163,6 +185,43 @@ def test_kernel_with_sinks_is_the_reference(seed, eps):
     state = run_tree(f, delta)
     assert (state[f.count > 0] >= 0).all()
     assert set(state[f.count > 0].tolist()) == set(range(len(red)))
+
+
+@pytest.mark.parametrize(
+    ("seed", "lr", "sinks"), [(s, a, k) for a in (0.001, 0.3) for k in (False, True) for s in range(12)]
+)
+def test_kernel_lr_is_the_reference(seed, lr, sinks):
+    """edsm-lr (the likelihood-ratio test, and the score's penalty for transitions one side
+    lacks), with and without rejecting sinks, at the default level and at one that refuses more."""
+    acc, rej = random_labelled(seed)
+    f = build_fpta(acc, rej)
+    red, delta, valid, _ = edsm_run(f, None, sinks=sinks, lr=lr)
+    assert valid
+    _same_as_reference(f, red, delta, reference(acc, rej, sinks=sinks, lr=lr))
+
+
+def test_lr_refuses_what_hoeffding_lets_through():
+    """The case edsm-lr is for: 20 traces through one state never take the symbol that 300
+    through the other take a third of the time. The Hoeffding test (eps 0.05) lets the merge
+    through; the likelihood-ratio test refuses it, so the two states stay apart."""
+    acc = [["a", "x"]] * 100 + [["a", "y"]] * 100 + [["a", "z"]] * 100 + [["b", "x"]] * 10 + [["b", "y"]] * 10
+    f = build_fpta(acc, [[], ["a"], ["b"]])
+    after = slice(f.first_child[0], f.first_child[0] + f.n_children[0])  # the nodes "a" and "b"
+    states = {}
+    for name, eps, lr in (("hoeffding", 0.05, None), ("lr", None, 0.001)):
+        delta = edsm_run(f, eps, lr=lr)[1]
+        states[name] = run_tree(f, delta)[after].tolist()
+    assert states == {"hoeffding": [1, 1], "lr": [1, 2]}
+    # with 15 traces each through "b" x and y, the Hoeffding test refuses it too
+    acc15 = acc[:300] + [["b", "x"]] * 15 + [["b", "y"]] * 15
+    assert run_tree(f15 := build_fpta(acc15, [[], ["a"], ["b"]]), edsm_run(f15, 0.05)[1])[after].tolist() == [
+        1,
+        2,
+    ]
+    with pytest.raises(ValueError, match="not both"):
+        edsm_run(f, 0.05, lr=0.001)
+    with pytest.raises(ValueError, match="level"):
+        edsm_run(f, None, lr=1.5)
 
 
 def _same_as_reference(f, red, delta, ref):

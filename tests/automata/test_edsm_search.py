@@ -63,27 +63,31 @@ def test_rank_zero_is_edsm(eps):
         edsm_run(f, eps, (), "no")
 
 
-@pytest.mark.parametrize("sinks", [False, True])
+@pytest.mark.parametrize(("sinks", "lr"), [(False, False), (True, False), (True, True)])
 @pytest.mark.parametrize("seed", range(12))
-def test_the_search_descends_to_a_dfa_no_neighbour_improves(seed, sinks):
+def test_the_search_descends_to_a_dfa_no_neighbour_improves(seed, sinks, lr):
     """Small bounds (width 3, depth 4): the result is its choices' run, it has at most EDSM's
     states (those accepted traces reach: its PDFA's), it is consistent with every trace, and when
     the budget did not run out no neighbour of its choices (every rank 1..2 at every decision
-    0..3, EDSM's own after) is smaller. With ``sinks`` every run is one with rejecting sinks."""
+    0..3, EDSM's own after) is smaller. With ``sinks`` every run is one with rejecting sinks,
+    with ``lr`` edsm-lr's (at automata.edsm.LR_ALPHA, the 0.05 given is not used)."""
+    from automata.edsm import LR_ALPHA
+
     acc, rej = random_labelled(seed)
     f = build_fpta(acc, rej)
-    cfg = SearchConfig(width=3, depth=4, runs=10_000, sinks=sinks)
+    cfg = SearchConfig(width=3, depth=4, runs=10_000, sinks=sinks, lr=lr)
     r = edsm_search_dfa(f, 0.05, cfg)
-    greedy = edsm_run(f, 0.05, sinks=sinks)[1]
+    eps, alpha = (None, LR_ALPHA) if lr else (0.05, None)
+    greedy = edsm_run(f, eps, sinks=sinks, lr=alpha)[1]
     assert r.greedy_states == live_states(f, greedy) == pdfa_on_dfa(f, greedy).n_states
     assert r.states == live_states(f, r.delta) == pdfa_on_dfa(f, r.delta).n_states <= r.greedy_states
-    _, again, valid, _ = edsm_run(f, 0.05, r.choices, sinks)
+    _, again, valid, _ = edsm_run(f, eps, r.choices, sinks, alpha)
     assert valid and np.array_equal(again, r.delta)
     assert not r.exhausted
     for t in range(cfg.depth):
         for a in range(1, cfg.width):
             choices = (*r.choices[:t], *(0,) * (t - len(r.choices)), a)
-            _, d, ok, _ = edsm_run(f, 0.05, choices, sinks)
+            _, d, ok, _ = edsm_run(f, eps, choices, sinks, alpha)
             assert not ok or live_states(f, d) >= r.states, choices
     A = pdfa_on_dfa(f, r.delta)
     assert np.isneginf(A.log_prob(rej)).all() and np.isfinite(A.log_prob(acc)).all()
@@ -128,6 +132,7 @@ def test_same_data_same_result_and_bad_input():
         {"runs": 10**10},
         {"sinks": 1},
         {"sinks": "yes"},
+        {"lr": 1},
     ):
         with pytest.raises(ValueError, match="SearchConfig"):
             SearchConfig(**bad)
@@ -176,6 +181,27 @@ def test_the_search_meets_the_check_where_edsm_hoeffding_misses_it():
     assert states["edsm-search+sinks"] < states["edsm-hoeffding"]
 
 
+@pytest.mark.slow
+def test_lr_runs_meet_the_check_where_the_hoeffding_runs_miss_it():
+    """The study's 20-state PDFA target pdfa-20x5-s1 from 1,000 traces of each label, where the
+    traces show enough (README) and EDSM's merge order is what fails: the search with sinks misses
+    the issue's check with edsm-hoeffding's runs and meets it with edsm-lr's, with every rejected
+    training trace at probability 0."""
+    from labelled import make_problem, pdfa_accepts, rates
+    from study_negatives import suite
+
+    p = make_problem({s.name: s for s in suite()}["pdfa-20x5-s1"], n_train=1000)
+    met = {}
+    for lr in (False, True):
+        A = learn_pdfa(
+            p.train_accepted, "edsm-search", rejected=p.train_rejected, search=SearchConfig(sinks=True, lr=lr)
+        )
+        r = rates(pdfa_accepts(A, p.test_accepted), pdfa_accepts(A, p.test_rejected))
+        met[lr] = r["accepted_rate"] >= 0.99 and r["rejected_rate"] >= 0.99
+        assert not pdfa_accepts(A, p.train_rejected).any()
+    assert met == {False: False, True: True}
+
+
 @pytest.mark.parametrize("sinks", [False, True])
 def test_the_merge_oracle_replays_as_choices_and_its_states_are_the_targets(sinks):
     """bench/merge_oracle.py on the study's dfa-10x4-s2 (1,000 traces per label), where
@@ -193,7 +219,8 @@ def test_the_merge_oracle_replays_as_choices_and_its_states_are_the_targets(sink
     p = make_problem({s.name: s for s in suite()}["dfa-10x4-s2"], n_train=1000)
     f = build_fpta(p.train_accepted, p.train_rejected)
     T = node_states(f, p.target)
-    delta, ranks, right = oracle_run(f, T, 0.05, sinks)
+    delta, ranks, right, lone = oracle_run(f, T, 0.05, sinks)
+    assert not (lone & (ranks == 0)).any()  # only a departure is counted
     assert right.all()
     # without sinks EDSM's best-scored merge is a wrong one at some decisions; with sinks never
     assert (ranks > 0).any() != sinks

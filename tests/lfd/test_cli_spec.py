@@ -386,6 +386,37 @@ def test_sinks_gives_edsm_search_rejecting_sinks(tmp_path):
     assert not out.exists()
 
 
+def test_lr_gives_edsm_search_the_likelihood_ratio_runs(tmp_path):
+    """--lr: the library's search with SearchConfig(lr=True), reported in --json as search_lr;
+    with another learner, or with --eps (the test it replaces), one error line and nothing
+    written."""
+    from automata import PDFA, SearchConfig, isomorphic, learn_pdfa
+    from tests.automata.test_edsm import random_labelled
+
+    acc, rej = random_labelled(0)  # where the two PDFAs differ (6 and 7 states)
+    f = tmp_path / "t.abbadingo"
+    rows = [(1, t) for t in acc] + [(0, t) for t in rej]
+    f.write_text(f"{len(rows)} 3\n" + "".join(" ".join([str(a), str(len(t)), *t]) + "\n" for a, t in rows))
+    out = tmp_path / "lr.json"
+    r = runner.invoke(
+        app, ["spec", "learn", str(f), "--algo", "edsm-search", "--lr", "--out", str(out), "--json"]
+    )
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["search_lr"] is True
+    want = learn_pdfa(acc, "edsm-search", rejected=rej, search=SearchConfig(lr=True))
+    assert isomorphic(PDFA.load(out), want)
+    assert not isomorphic(want, learn_pdfa(acc, "edsm-search", rejected=rej))
+    for extra, needle in (
+        (["--algo", "edsm", "--lr"], "--lr is an option of edsm-search"),
+        (["--algo", "edsm-search", "--lr", "--eps", "0.1"], "which --lr replaces"),
+    ):
+        out2 = tmp_path / "e.json"
+        r = runner.invoke(app, ["spec", "learn", str(f), *extra, "--out", str(out2)])
+        lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+        assert r.exit_code == 2 and len(lines) == 1 and needle in lines[0], r.stderr
+        assert not out2.exists()
+
+
 @pytest.mark.parametrize("algo", ["edsm", "dfasat"])
 def test_select_refuses_learners_without_a_parameter(tmp_path, algo):
     p = tmp_path / "t.abbadingo"

@@ -71,9 +71,10 @@ other did not, the traces the other side would be expected to have taken on it (
 the frequency on the side that took it): evidence against the merge, where ``edsm-hoeffding``
 counts such a pair as evidence for it. Why: along the run of ``bench/merge_oracle.py`` on
 ``dfa-50x8-s0`` (EDSM told which merges are right), ``edsm-hoeffding``'s best merge at a
-decision was right at 117 of 345 decisions, and 101 of the 228 wrong ones (185 of 246 and 189
-of 263 on ``-s1`` and ``-s2``, 61 of 61 on ``pdfa-20x5-s1``) merged a blue state whose target
-state had no red state yet: it should have turned red. Such a blue state has the most traces
+decision was right at 117 of 345 decisions, and at 101 of the other 228, where a right merge
+was ranked below it (185 of 246 and 189 of 263 on ``-s1`` and ``-s2``, 61 of 61 on
+``pdfa-20x5-s1``), it merged a blue state whose target state had no red state yet: that state
+should have turned red. Such a blue state has the most traces
 (it waited while right merges were made) and a consistent merge somewhere, which the Hoeffding
 score rewards for the traces it folds; the likelihood-ratio test refuses more of those merges,
 and the penalty scores the rest below the right ones. ``alpha = 0.001`` and the penalty's
@@ -102,13 +103,14 @@ LR_ALPHA = 0.001
 
 
 def lr_thresholds(alpha: float, n_symbols: int) -> np.ndarray:
-    """``[n_symbols + 2]``: the likelihood-ratio test's thresholds, ``chi[d]`` the chi-square
-    quantile at level ``alpha`` for ``d`` degrees of freedom (``chi[0]`` unused)."""
+    """``[n_symbols + 1]``: the likelihood-ratio test's thresholds, ``chi[d]`` the chi-square
+    quantile at level ``alpha`` for ``d`` degrees of freedom (``chi[0]`` unused: a pair with one
+    outcome is not tested; at most ``n_symbols``, the stop and the symbols less one)."""
     from scipy.stats import chi2
 
     if isinstance(alpha, bool) or not isinstance(alpha, (int, float)) or not 0 < alpha < 1:
         raise ValueError(f"the likelihood-ratio test's level must be a number in (0, 1), got {alpha!r}")
-    return np.array([math.inf] + [float(chi2.isf(alpha, d)) for d in range(1, n_symbols + 2)])
+    return np.array([math.inf] + [float(chi2.isf(alpha, d)) for d in range(1, n_symbols + 1)])
 
 
 def edsm_dfa(fpta: FPTA, eps: float | None = None) -> tuple[np.ndarray, np.ndarray]:

@@ -151,7 +151,8 @@ def edsm_search_dfa(fpta: FPTA, eps: float | None = 0.05, config: SearchConfig |
     Args:
         fpta: from ``build_fpta(accepted, rejected)``.
         eps: the EDSM of the runs: a number in ``(0, 2]`` for ``edsm-hoeffding``'s (default 0.05),
-            None for plain ``edsm`` (not used with ``config.lr``).
+            None for plain ``edsm``; with ``config.lr`` not used (its default is ignored;
+            :func:`automata.learn_pdfa` and ``lfd spec learn`` refuse one given with it).
         config: the bounds (:class:`SearchConfig`; default ``SearchConfig()``).
 
     The result is also added to every open :func:`recorded` list.
@@ -166,6 +167,10 @@ def _search(fpta: FPTA, eps: float | None, config: SearchConfig | None) -> Searc
     sinks = bool(cfg.sinks)
     lr = LR_ALPHA if cfg.lr else None
     if lr is not None:
+        if eps is not None and (
+            isinstance(eps, bool) or not isinstance(eps, (int, float)) or not 0 < eps <= 2
+        ):
+            raise ValueError(f"eps must be a number in (0, 2], got {eps!r}")
         eps = None  # edsm-lr's test replaces the Hoeffding test
     _, delta, _, merges = edsm_run(fpta, eps, sinks=sinks, lr=lr)
     best, current, runs = delta, (), 1

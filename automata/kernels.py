@@ -716,14 +716,14 @@ def _edsm_fold(r, b, p, x, C, lab, K, stack, log_c, log_l, commit, live):
 
 @njit(cache=True, nogil=True)
 def _edsm_fold_h(r, b, p, x, C, lab, stack, log_c, log_l, commit, cnt, stp, ec, log_n, log_e, log_term, chi):
-    """:func:`_edsm_fold` that also refuses (-1) the merge when a folded pair ``(q, n)`` fails
+    """:func:`_edsm_fold` that also refuses (``-inf``) the merge when a folded pair ``(q, n)`` fails
     ALERGIA's Hoeffding test on the current automaton's accepted-trace counts (``cnt``: traces
     arriving, ``stp``: ending, ``ec[q, y]``: taking edge ``y``), which the fold adds up (and logs,
     to undo them with the rest), and whose score also adds ``min(cnt[q], cnt[n])`` for every pair
     the test passed (the accepted traces' evidence for the merge; a pair where either count is 0
     is not tested and adds nothing).
 
-    ``chi`` (``[K + 2]`` float; empty for the Hoeffding test): ``edsm-lr``'s test and score
+    ``chi`` (``[K + 1]`` float; empty for the Hoeffding test): ``edsm-lr``'s test and score
     (:mod:`automata.edsm`). The pair's counts are tested with the likelihood-ratio (G) test
     instead, refused when ``G > chi[d]`` for ``d`` degrees of freedom (the outcomes, the stop
     and the symbols, either count has, less one; not tested when ``d == 0``), and the score takes
@@ -921,17 +921,19 @@ def _edsm_delta(C, red, R):
 def edsm(first_child, n_children, sym, stops, neg, K, count, log_term, choices, sinks, chi):
     """Blue-fringe evidence-driven state merging on a labelled prefix tree (:mod:`automata.edsm`).
 
-    ``log_term < 0``: plain EDSM (:func:`_edsm_fold`). ``log_term >= 0``: ``edsm-hoeffding``
+    ``log_term < 0`` and ``chi`` empty: plain EDSM (:func:`_edsm_fold`). ``log_term >= 0``: ``edsm-hoeffding``
     (:func:`_edsm_fold_h`, ``log_term = sqrt(0.5 log(2 / eps))``): a merge is also refused when a
     pair the fold meets fails ALERGIA's Hoeffding test on the merged automaton's accepted-trace
     counts (``count[n]``: accepted traces through node ``n``), and the score adds, for every pair
     the test passed, the smaller of the two counts.
 
-    ``chi`` (``[K + 2]``; empty for the other two): ``edsm-lr``, whose folds test the counts with
+    ``chi`` (``[K + 1]``; empty for the other two): ``edsm-lr``, whose folds test the counts with
     the likelihood-ratio test at the thresholds ``chi`` instead of Hoeffding's (``log_term`` is not
     used) and whose score takes off the traces expected on the transitions one side lacks
     (:func:`_edsm_fold_h`). Scores are floats; a merge is consistent when its score is above
-    ``-inf``.
+    ``-inf``. Its penalties are sums of fractions, so two merges whose scores are equal in exact
+    arithmetic may differ in the last bit, and the rounding, not the scan's order, then breaks
+    the tie (the reference in the tests adds them in the same order).
 
     ``choices`` (``[D]``, for :mod:`automata.edsm_search`): at merge decision ``t < D`` (rounds
     that end in a merge, not in a promotion, counted from 0), the merge made is the
@@ -941,7 +943,7 @@ def edsm(first_child, n_children, sym, stops, neg, K, count, log_term, choices, 
     last decision are not used.
 
     ``sinks``: a state no accepted trace reaches (in the merged automaton: ``cnt`` for
-    ``edsm-hoeffding``, ``live`` for plain EDSM, which the committed folds keep) is never a blue
+    ``edsm-hoeffding`` and ``edsm-lr``, ``live`` for plain EDSM, which the committed folds keep) is never a blue
     state; it stays out of the DFA, whose transition to it is -1 (:mod:`automata.edsm_search`).
 
     Returns ``(red, delta, valid, n_merges)``: the red node ids in the order they turned red (the

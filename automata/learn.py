@@ -58,7 +58,7 @@ Learners (:class:`Algo`):
   (:class:`automata.edsm_search.SearchConfig`: at most 300 runs of EDSM by default), and it costs
   up to that many times ``edsm-hoeffding``'s time (README, "Accepted and rejected traces").
   ``SearchConfig(sinks=True, lr=True)`` makes every run ``edsm-lr``'s with rejecting sinks
-  (:mod:`automata.edsm`: a likelihood-ratio test instead of the Hoeffding test, ``eps`` unused),
+  (:mod:`automata.edsm`: a likelihood-ratio test instead of the Hoeffding test, ``eps`` must be None),
   the learner that meets the issue's check on the most known targets at 1,000 traces per label.
 * ``dfasat``: exact identification (:mod:`automata.dfasat`; Heule and Verwer, ICGI 2010):
   the *smallest* DFA consistent with the accepted and rejected traces, found by a SAT
@@ -255,7 +255,10 @@ def learn_fpta(
     algo = Algo(algo)
     _check_sat(algo, sat)
     _check_search(algo, search)
-    eps = check_eps(algo, default_eps(algo, fpta.n_traces) if eps is None else eps)
+    if _lr(algo, search):
+        _check_no_eps(eps)
+    else:
+        eps = check_eps(algo, default_eps(algo, fpta.n_traces) if eps is None else eps)
     if fpta.rejected is not None and algo not in NEGATIVE:
         raise ValueError(
             f"{algo.value} learns from accepted traces only; this prefix tree holds "
@@ -332,7 +335,9 @@ def learn_pdfa(
             ``traces`` with :func:`automata.select.select_eps` (its default grid
             and smoothing; for ``alergia-negative``, ALERGIA's curve on the accepted
             traces, and for ``edsm-hoeffding`` and ``edsm-search``); with a single trace nothing can be held out and the default is
-            used (with a warning). A numeric string is read as a number.
+            used (with a warning). A numeric string is read as a number. None with
+            ``search=SearchConfig(lr=True)``, whose runs have no Hoeffding test (a
+            ``ValueError`` otherwise).
         alphabet: the PDFA's alphabet (default: the symbols seen, in accepted and
             rejected traces). Symbols given here but never seen get probability 0
             everywhere.
@@ -364,7 +369,10 @@ def learn_pdfa(
             "%s without rejected traces: one state that accepts them all is consistent, so it learns one state",
             algo.value,
         )
-    eps = resolve_eps(traces, algo, eps)
+    if _lr(algo, search):
+        _check_no_eps(eps)  # edsm-lr has its own test, and "auto" would choose a level it never uses
+    else:
+        eps = resolve_eps(traces, algo, eps)
     if algo in NATIVE:
         fpta = build_fpta(traces, rejected if algo in NEGATIVE else None)
         if alphabet is not None:
@@ -375,12 +383,12 @@ def learn_pdfa(
         if rejected:
             _check_rejected(pdfa, rejected)
         log.info(
-            "%s learned %d states from %d traces%s (eps=%g)",
+            "%s learned %d states from %d traces%s (%s)",
             algo.value,
             pdfa.n_states,
             len(traces),
             f" and {len(rejected)} rejected ones" if rejected else "",
-            eps,
+            "likelihood-ratio runs" if eps is None else f"eps={eps:g}",
         )
         return pdfa
     data = encode_for_aalpy(traces)
@@ -411,6 +419,19 @@ def _check_sat(algo: Algo, sat: SatConfig | None) -> None:
 
 def _check_search(algo: Algo, search: SearchConfig | None) -> None:
     _check_bounds(algo, search, "search", "the search's bounds", Algo.edsm_search, SearchConfig)
+
+
+def _lr(algo: Algo, search: SearchConfig | None) -> bool:
+    """Whether ``edsm-search``'s runs are ``edsm-lr``'s (``SearchConfig(lr=True)``), which take
+    no ``eps``."""
+    return algo is Algo.edsm_search and search is not None and bool(search.lr)
+
+
+def _check_no_eps(eps) -> None:
+    if eps is not None:
+        raise ValueError(
+            f"eps={eps!r} is the level of edsm-search's Hoeffding test, which search.lr replaces; give one of them"
+        )
 
 
 def _check_rejected(pdfa: PDFA, rejected: list[list[str]]) -> None:

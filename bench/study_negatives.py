@@ -164,7 +164,7 @@ def run_one(
             def searched(name=name):
                 fpta = build_fpta(acc, rej)
                 cfg = SearchConfig(sinks=name != "edsm-search", lr=name == "edsm-search-sinks-lr")
-                found[name] = edsm_search_dfa(fpta, 0.05, cfg)
+                found[name] = edsm_search_dfa(fpta, None if cfg.lr else 0.05, cfg)
                 return pdfa_on_dfa(fpta, found[name].delta)
 
             m, secs = timed(searched)

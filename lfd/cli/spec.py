@@ -78,7 +78,7 @@ def learn(
         None,
         "--eps",
         help="the learner's parameter: ALERGIA's Hoeffding confidence (smaller merges more; default "
-        "0.05; edsm-hoeffding's and edsm-search's too), MDI's alpha (default 2/n) (edsm and dfasat have "
+        "0.05; edsm-hoeffding's and edsm-search's too, but not with --lr), MDI's alpha (default 2/n) (edsm and dfasat have "
         "none); or auto (every learner with a parameter): chosen by 5-fold held-out likelihood of the "
         "accepted traces (by ALERGIA's curve for alergia-negative, edsm-hoeffding and edsm-search)",
     ),
@@ -98,7 +98,7 @@ def learn(
         None,
         "--runs",
         help="edsm-search only: the most runs of EDSM its search makes (default 300; 1 is "
-        "edsm-hoeffding alone)",
+        "EDSM's own run alone)",
     ),
     sinks: bool = typer.Option(
         False,
@@ -111,7 +111,7 @@ def learn(
         "--lr",
         help="edsm-search only: every run is edsm-lr's (a likelihood-ratio test instead of the "
         "Hoeffding test, and the transitions one side lacks count against a merge); with --sinks, "
-        "the learner that meets the check on the most known targets (README)",
+        "the learner that meets the check on the most known targets at 1,000 traces per label (README)",
     ),
     json_: bool = typer.Option(False, "--json"),
 ) -> None:
@@ -207,7 +207,8 @@ def learn(
             searched() as searches,
             ends_at_once(),
         ):  # nothing is written while it learns
-            chosen = eps_value if algo in PARAMETERLESS else resolve_eps(data, algo, eps_value)
+            # edsm-lr's runs have no eps (None); edsm and dfasat have none either (eps_value None)
+            chosen = eps_value if algo in PARAMETERLESS or lr else resolve_eps(data, algo, eps_value)
             A = learn_pdfa(data, algo=algo, eps=chosen, rejected=negatives, sat=sat, search=search)
     except ValueError as e:
         fail(f"{traces}: {e}")

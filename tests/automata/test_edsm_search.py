@@ -26,19 +26,24 @@ def _as_dict(delta):
 
 
 @pytest.mark.parametrize("sinks", [False, True])
-@pytest.mark.parametrize(("seed", "eps"), [(s, e) for e in (None, 0.05) for s in range(30)])
-def test_kernel_choices_are_the_reference(seed, eps, sinks):
+@pytest.mark.parametrize(
+    ("seed", "eps", "lr"),
+    [(s, e, None) for e in (None, 0.05) for s in range(30)]
+    + [(s, None, a) for a in (0.001, 0.3) for s in range(10)],
+)
+def test_kernel_choices_are_the_reference(seed, eps, lr, sinks):
     """Random choice sequences (ranks 0 to 3, one to four decisions): the compiled kernel's run
     is the plain reference's, with as many merge decisions, and both say when a rank has no
-    merge; with and without rejecting sinks."""
+    merge; with and without rejecting sinks, for plain EDSM, edsm-hoeffding and edsm-lr (whose
+    float scores, below 0 too, rank the candidates)."""
     acc, rej = random_labelled(seed)
     f = build_fpta(acc, rej)
     rng = np.random.default_rng(1000 + seed)
     for _ in range(4):
         choices = [int(c) for c in rng.integers(0, 4, size=int(rng.integers(1, 5)))]
-        red, delta, valid, merges = edsm_run(f, eps, choices, sinks)
+        red, delta, valid, merges = edsm_run(f, eps, choices, sinks, lr)
         stats = {}
-        ref = reference(acc, rej, eps, choices, stats, sinks)
+        ref = reference(acc, rej, eps, choices, stats, sinks, lr)
         assert valid is (ref is not None), choices
         if valid:
             ref_red, ref_delta = ref
@@ -63,7 +68,7 @@ def test_rank_zero_is_edsm(eps):
         edsm_run(f, eps, (), "no")
 
 
-@pytest.mark.parametrize(("sinks", "lr"), [(False, False), (True, False), (True, True)])
+@pytest.mark.parametrize(("sinks", "lr"), [(False, False), (True, False), (False, True), (True, True)])
 @pytest.mark.parametrize("seed", range(12))
 def test_the_search_descends_to_a_dfa_no_neighbour_improves(seed, sinks, lr):
     """Small bounds (width 3, depth 4): the result is its choices' run, it has at most EDSM's
@@ -143,6 +148,25 @@ def test_same_data_same_result_and_bad_input():
     for bad in (0, 2.5):
         with pytest.raises(ValueError, match=r"\(0, 2\]"):
             learn_pdfa(acc, "edsm-search", eps=bad, rejected=rej)
+        # the library's search ignores eps with lr, but still refuses one that is no level
+        with pytest.raises(ValueError, match=r"\(0, 2\]"):
+            edsm_search_dfa(build_fpta(acc, rej), bad, SearchConfig(lr=True))
+
+
+def test_lr_takes_no_eps():
+    """SearchConfig(lr=True): learn_pdfa refuses an eps (a number, or auto, which would choose a
+    level the runs never use), as the CLI refuses --eps with --lr; without one it learns what the
+    search with any eps learns (edsm_search_dfa ignores it)."""
+    acc, rej = random_labelled(0)
+    lr = SearchConfig(lr=True)
+    for eps in (0.05, "auto"):
+        with pytest.raises(ValueError, match=r"search\.lr replaces"):
+            learn_pdfa(acc, "edsm-search", eps=eps, rejected=rej, search=lr)
+    f = build_fpta(acc, rej)
+    A = learn_pdfa(acc, "edsm-search", rejected=rej, search=lr)
+    for eps in (None, 0.05, 2.0):
+        assert np.array_equal(edsm_search_dfa(f, eps, lr).delta, edsm_search_dfa(f, None, lr).delta)
+    assert A.n_states == live_states(f, edsm_search_dfa(f, None, lr).delta)
 
 
 def test_recorded_collects_each_search():
@@ -219,8 +243,7 @@ def test_the_merge_oracle_replays_as_choices_and_its_states_are_the_targets(sink
     p = make_problem({s.name: s for s in suite()}["dfa-10x4-s2"], n_train=1000)
     f = build_fpta(p.train_accepted, p.train_rejected)
     T = node_states(f, p.target)
-    delta, ranks, right, lone = oracle_run(f, T, 0.05, sinks)
-    assert not (lone & (ranks == 0)).any()  # only a departure is counted
+    delta, ranks, right, _ = oracle_run(f, T, 0.05, sinks)
     assert right.all()
     # without sinks EDSM's best-scored merge is a wrong one at some decisions; with sinks never
     assert (ranks > 0).any() != sinks

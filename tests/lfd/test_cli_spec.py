@@ -387,7 +387,8 @@ def test_sinks_gives_edsm_search_rejecting_sinks(tmp_path):
 
 
 def test_lr_gives_edsm_search_the_likelihood_ratio_runs(tmp_path):
-    """--lr: the library's search with SearchConfig(lr=True), reported in --json as search_lr;
+    """--lr: the library's search with SearchConfig(lr=True), reported in --json as search_lr
+    (and eps null);
     with another learner, or with --eps (the test it replaces), one error line and nothing
     written."""
     from automata import PDFA, SearchConfig, isomorphic, learn_pdfa
@@ -402,7 +403,8 @@ def test_lr_gives_edsm_search_the_likelihood_ratio_runs(tmp_path):
         app, ["spec", "learn", str(f), "--algo", "edsm-search", "--lr", "--out", str(out), "--json"]
     )
     assert r.exit_code == 0, r.output
-    assert json.loads(r.stdout)["search_lr"] is True
+    info = json.loads(r.stdout)
+    assert info["search_lr"] is True and info["eps"] is None  # no Hoeffding test ran
     want = learn_pdfa(acc, "edsm-search", rejected=rej, search=SearchConfig(lr=True))
     assert isomorphic(PDFA.load(out), want)
     assert not isomorphic(want, learn_pdfa(acc, "edsm-search", rejected=rej))

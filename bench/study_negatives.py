@@ -50,7 +50,8 @@ random actions (:func:`lfd.demos.record_failures`, seeds from 100), replanned on
 DistShift3a; exact P(success), P(lava) and return of the replanned controller
 (:func:`lfd.exact.exact`), for ``synthesis-reach`` (positive-only spec), ``synthesis-reach-smoothed``
 ``synthesis-reach-negatives`` and ``synthesis-reach-edsm`` (the last two with and without their
-smoothing; the last also with ``algo=dfasat`` and ``algo=edsm-hoeffding``), ``F`` in 0, 10, 50, each ALERGIA learner with ``eps`` chosen by held-out likelihood
+smoothing; the last also with ``algo=dfasat``, ``algo=edsm-hoeffding``, and ``algo=edsm-search`` with
+``search_sinks`` and ``search_lr``), ``F`` in 0, 10, 50, each ALERGIA learner with ``eps`` chosen by held-out likelihood
 (``auto``) and fixed at 0.05 (the learners' default) (``--eps auto 0.05``; EDSM and DFASAT have no
 ``eps``, ``edsm-hoeffding`` has, as ALERGIA). Writes ``runs/issue19/distshift3a.csv``.
 
@@ -422,6 +423,7 @@ def gridworld(failures=(0, 10, 50), eps_values=("auto", 0.05), out: Path = OUT) 
                 ("synthesis-reach-edsm", {"smooth": 0.0}),
                 ("synthesis-reach-edsm", {"algo": "dfasat"}),
                 ("synthesis-reach-edsm", {"algo": "edsm-hoeffding"}),
+                ("synthesis-reach-edsm", {"algo": "edsm-search", "search_sinks": True, "search_lr": True}),
             ):
                 has_eps = method != "synthesis-reach-edsm" or extra.get("algo") == "edsm-hoeffding"
                 if not has_eps and eps != eps_values[0]:

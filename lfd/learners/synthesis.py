@@ -54,7 +54,13 @@ def planning_spec(base: PDFA, spec: str, smooth: float, labels) -> PDFA:
 
 
 def learn_stuttered(
-    traces, mdp, rho: float, algo: Algo = Algo.alergia, eps: float | str | None = 0.05, rejected=None
+    traces,
+    mdp,
+    rho: float,
+    algo: Algo = Algo.alergia,
+    eps: float | str | None = 0.05,
+    rejected=None,
+    search=None,
 ) -> PDFA:
     """A PDFA of the order of the labels: learned from ``traces`` (and ``rejected``, for the
     learners of rejected traces) with repeated labels collapsed (:func:`automata.collapse_repeats`),
@@ -62,7 +68,9 @@ def learn_stuttered(
     (:meth:`automata.PDFA.with_stutter`; a terminal label ends the episode). A trace whose collapsed
     form has probability 0 has probability 0 too, so every rejected trace gets 0; a rejected
     trace that collapses to an accepted one's collapsed form raises ``ValueError``, as the two
-    cannot be told apart then; ``eps`` is ignored for ``edsm`` and ``dfasat``, which have none."""
+    cannot be told apart then; ``eps`` is ignored for ``edsm`` and ``dfasat``, which have none,
+    and for ``edsm-search`` with ``search=SearchConfig(lr=True)``, whose runs have no Hoeffding
+    test; ``search``: ``edsm-search``'s bounds (:class:`automata.SearchConfig`)."""
     from automata import collapse_repeats
 
     terminal = {mdp.labels[i] for i in np.unique(mdp.label_of[mdp.terminal])}
@@ -80,8 +88,9 @@ def learn_stuttered(
     pdfa = learn_pdfa(
         collapsed,
         algo=algo,
-        eps=None if algo in PARAMETERLESS else eps,
+        eps=None if algo in PARAMETERLESS or (search is not None and search.lr) else eps,
         rejected=collapsed_rejected,
+        search=search,
     )
     return pdfa.with_stutter(rho, [x for x in pdfa.alphabet if x not in terminal])
 
@@ -165,6 +174,18 @@ class SynthesisConfig:
         "learn from traces with repeated labels collapsed, then let every state repeat its last label "
         "with this probability: the spec keeps the order of the labels, not their durations; 0: off",
     )
+    search_sinks: bool = setting(
+        False,
+        "algo edsm-search only: every run of its search keeps the states no accepted trace reaches "
+        "(rejecting sinks) out of its merges (automata.SearchConfig.sinks; lfd spec learn --sinks)",
+    )
+    search_lr: bool = setting(
+        False,
+        "algo edsm-search only: every run of its search is edsm-lr's, a likelihood-ratio test "
+        "instead of the Hoeffding test (automata.SearchConfig.lr; lfd spec learn --lr); eps then "
+        "has no use and must stay the default. With search_sinks, the learner that meets the check "
+        "on the most generated targets (README)",
+    )
 
     def __post_init__(self) -> None:
         validate_fields(self)
@@ -187,6 +208,14 @@ class SynthesisConfig:
             raise ValueError(
                 f"eps={self.eps!r}: algo {Algo(self.algo).value} has no parameter (eps is ALERGIA's and MDI's)"
             )
+        for name in ("search_sinks", "search_lr"):
+            if getattr(self, name) and Algo(self.algo) is not Algo.edsm_search:
+                raise ValueError(f"{name} is an option of algo edsm-search, not {Algo(self.algo).value}")
+        if self.search_lr and self.eps != EPS_DEFAULT:
+            raise ValueError(
+                f"eps={self.eps!r} is the level of edsm-search's Hoeffding test, which search_lr replaces; "
+                "give one of them"
+            )
         from synthesis import Objective
 
         object.__setattr__(self, "objective", Objective(self.objective).value)
@@ -197,6 +226,21 @@ class SynthesisConfig:
     @property
     def time(self):
         return time_objective(self.time_delta, self.time_weight)
+
+    @property
+    def search(self):
+        """``edsm-search``'s :class:`automata.SearchConfig` (None for the other learners)."""
+        from automata import SearchConfig
+
+        if self.algo is not Algo.edsm_search:
+            return None
+        return SearchConfig(sinks=self.search_sinks, lr=self.search_lr)
+
+    @property
+    def learn_eps(self):
+        """The ``eps`` given to the learner: None where it has none (``edsm``, ``dfasat``, and
+        ``edsm-search`` with ``search_lr``)."""
+        return None if self.algo in PARAMETERLESS or self.search_lr else self.eps
 
 
 def product_manifest(
@@ -259,11 +303,22 @@ class Synthesis(Learner):
             base = universal(sorted({x for t in traces for x in t})).to_pdfa()
         elif config.spec == "learned" and config.stutter > 0:
             base = learn_stuttered(
-                traces, env.mdp(), config.stutter, algo=config.algo, eps=config.eps, rejected=rejected
+                traces,
+                env.mdp(),
+                config.stutter,
+                algo=config.algo,
+                eps=config.learn_eps,
+                rejected=rejected,
+                search=config.search,
             )
         elif config.spec == "learned":
-            eps = None if config.algo in PARAMETERLESS else config.eps  # EDSM and DFASAT have none
-            base = learn_pdfa(traces, algo=config.algo, eps=eps, rejected=rejected or None)
+            base = learn_pdfa(
+                traces,
+                algo=config.algo,
+                eps=config.learn_eps,
+                rejected=rejected or None,
+                search=config.search,
+            )
         else:
             base = None
         learn_s = time.perf_counter() - t0

@@ -37,8 +37,12 @@ def trained(tmp_path_factory, oracle_demos, oracle_failures):
         ("synthesis-reach-negatives", {}),
         ("unsmoothed", {"smooth": 0.0}),
         ("synthesis-reach-edsm", {}),
+        ("edsm-search-sinks-lr", {"algo": "edsm-search", "search_sinks": True, "search_lr": True}),
     ):
-        method = "synthesis-reach-negatives" if name == "unsmoothed" else name
+        method = {
+            "unsmoothed": "synthesis-reach-negatives",
+            "edsm-search-sinks-lr": "synthesis-reach-edsm",
+        }.get(name, name)
         d = tmp_path_factory.mktemp(name)
         res = lfd.train(
             method, demos, seed=0, out=d, eval_episodes=20, eps=EPS, **extra
@@ -62,7 +66,9 @@ def test_combined_spec_allows_the_unseen_waypoint_and_forbids_lava(trained):
     assert trained["unsmoothed"][2].p_success == 0.0
 
 
-@pytest.mark.parametrize("method", ["synthesis-reach-negatives", "synthesis-reach-edsm"])
+@pytest.mark.parametrize(
+    "method", ["synthesis-reach-negatives", "synthesis-reach-edsm", "edsm-search-sinks-lr"]
+)
 def test_combined_spec_rejects_every_failure(trained, oracle_failures, oracle_demos, method):
     spec = trained[method][1]
     assert np.isneginf(spec.log_prob(oracle_failures.labels)).all()
@@ -81,6 +87,41 @@ def test_edsm_learns_empty_until_goal_never_lava(trained):
     assert e.p_success >= 0.99 and e.p_lava < 1e-12
     assert e.expected_return == pytest.approx(mdp.optimal_value, abs=1e-6)
     assert res.info["rejected_traces_learned_from"] == 50
+
+
+def test_the_likelihood_ratio_search_is_the_librarys_and_plans_past_the_unseen_waypoint(
+    trained, oracle_demos, oracle_failures
+):
+    """synthesis-reach-edsm with algo edsm-search, search_sinks and search_lr: its spec is
+    learn_pdfa's with SearchConfig(sinks=True, lr=True) (and no eps), and replanned on
+    DistShift3a it reaches the goal with P(lava) 0, as the other combined specs do."""
+    from automata import SearchConfig, isomorphic, learn_pdfa
+
+    res, spec, e = trained["edsm-search-sinks-lr"]
+    want = learn_pdfa(
+        [t for t, ok in zip(oracle_demos.labels, oracle_demos.accepted) if ok],
+        "edsm-search",
+        rejected=[t for t, ok in zip(oracle_failures.labels, oracle_failures.accepted) if not ok],
+        search=SearchConfig(sinks=True, lr=True),
+    )
+    assert isomorphic(spec, want)
+    assert e.p_success >= 0.99 and e.p_lava < 1e-12
+    assert res.info["rejected_traces_learned_from"] == 50
+
+
+def test_the_search_settings_are_edsm_searchs_and_lr_takes_no_eps():
+    from automata import SearchConfig
+    from lfd.learners.synthesis import SynthesisConfig
+
+    cfg = SynthesisConfig(algo="edsm-search", learn_from="both", search_sinks=True, search_lr=True)
+    assert cfg.search == SearchConfig(sinks=True, lr=True) and cfg.learn_eps is None
+    assert SynthesisConfig(algo="edsm-search", learn_from="both").search == SearchConfig()
+    assert SynthesisConfig(algo="edsm-hoeffding", learn_from="both").search is None
+    for name in ("search_sinks", "search_lr"):
+        with pytest.raises(ValueError, match=f"{name} is an option of algo edsm-search, not edsm-hoeffding"):
+            SynthesisConfig(algo="edsm-hoeffding", learn_from="both", **{name: True})
+    with pytest.raises(ValueError, match="which search_lr replaces"):
+        SynthesisConfig(algo="edsm-search", learn_from="both", search_lr=True, eps=0.1)
 
 
 def test_lava_is_unsafe_for_the_combined_spec_and_unseen_for_the_smoothed_one(trained):

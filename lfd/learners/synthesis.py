@@ -58,7 +58,7 @@ def learn_stuttered(
     mdp,
     rho: float,
     algo: Algo = Algo.alergia,
-    eps: float | str | None = 0.05,
+    eps: float | str | None = None,
     rejected=None,
     search=None,
 ) -> PDFA:
@@ -68,9 +68,9 @@ def learn_stuttered(
     (:meth:`automata.PDFA.with_stutter`; a terminal label ends the episode). A trace whose collapsed
     form has probability 0 has probability 0 too, so every rejected trace gets 0; a rejected
     trace that collapses to an accepted one's collapsed form raises ``ValueError``, as the two
-    cannot be told apart then; ``eps`` is ignored for ``edsm`` and ``dfasat``, which have none,
-    and for ``edsm-search`` with ``search=SearchConfig(lr=True)``, whose runs have no Hoeffding
-    test; ``search``: ``edsm-search``'s bounds (:class:`automata.SearchConfig`)."""
+    cannot be told apart then. ``eps`` as :func:`automata.learn_pdfa`'s (None: the learner's
+    default), ignored for ``edsm`` and ``dfasat``, which have none; ``search``: ``edsm-search``'s
+    (:class:`automata.SearchConfig`; with ``lr=True`` ``eps`` must be None)."""
     from automata import collapse_repeats
 
     terminal = {mdp.labels[i] for i in np.unique(mdp.label_of[mdp.terminal])}
@@ -88,7 +88,7 @@ def learn_stuttered(
     pdfa = learn_pdfa(
         collapsed,
         algo=algo,
-        eps=None if algo in PARAMETERLESS or (search is not None and search.lr) else eps,
+        eps=None if algo in PARAMETERLESS else eps,
         rejected=collapsed_rejected,
         search=search,
     )
@@ -122,6 +122,9 @@ def time_objective(time_delta: float | None, time_weight: float | None):
 #: SynthesisConfig.eps's default (ALERGIA's usual confidence).
 EPS_DEFAULT = 0.05
 
+#: Settings added after comparisons had cached runs, with their defaults (:meth:`Synthesis.describe`).
+LATE_SETTINGS = {"search_sinks": False, "search_lr": False}
+
 
 @dataclass(frozen=True)
 class SynthesisConfig:
@@ -135,7 +138,8 @@ class SynthesisConfig:
         "likelihood of the training traces (automata.select_eps; never by transfer). The default is "
         "fixed: on near-identical demonstrations auto keeps the prefix tree, a chain of one length "
         "that other layouts cannot satisfy (the synthesis-reach-auto row shows it). edsm and dfasat "
-        "have none: a value other than the default is an error",
+        "have none, nor has edsm-search with search_lr: a value other than the default is an error "
+        "(the default itself is not used)",
         above=0,
         max=2,
     )
@@ -183,8 +187,8 @@ class SynthesisConfig:
         False,
         "algo edsm-search only: every run of its search is edsm-lr's, a likelihood-ratio test "
         "instead of the Hoeffding test (automata.SearchConfig.lr; lfd spec learn --lr); eps then "
-        "has no use and must stay the default. With search_sinks, the learner that meets the check "
-        "on the most generated targets (README)",
+        "has no use and must stay the default. With search_sinks (--search-sinks), the learner that "
+        "meets the check on the most generated targets (README)",
     )
 
     def __post_init__(self) -> None:
@@ -270,6 +274,16 @@ class Synthesis(Learner):
     Config = SynthesisConfig
     summary = "a PDFA learned from the label traces, then synthesis on the product with the model"
     multi_layout = True  # one PDFA from the traces of every layout; it replans on each
+
+    def describe(self, config: SynthesisConfig) -> dict:
+        """:meth:`Learner.describe` without the settings added after runs were cached
+        (:data:`LATE_SETTINGS`) where they have their defaults, which change nothing: the cache
+        folders and run stamps of earlier runs stay theirs."""
+        d = super().describe(config)
+        for name, default in LATE_SETTINGS.items():
+            if d.get(name) == default:
+                del d[name]
+        return d
 
     def learns_from_failures(self, config: SynthesisConfig) -> bool:
         """Recorded failures are rejected traces for ``learn_from="both"``; otherwise they are set

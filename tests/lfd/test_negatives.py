@@ -94,7 +94,9 @@ def test_the_likelihood_ratio_search_is_the_librarys_and_plans_past_the_unseen_w
 ):
     """synthesis-reach-edsm with algo edsm-search, search_sinks and search_lr: its spec is
     learn_pdfa's with SearchConfig(sinks=True, lr=True) (and no eps), and replanned on
-    DistShift3a it reaches the goal with P(lava) 0, as the other combined specs do."""
+    DistShift3a it reaches the goal with P(lava) 0, as the other combined specs do. (On these
+    demonstrations every variant of edsm-search learns this spec, so the arguments that reach the
+    learner are checked by test_the_search_settings_reach_the_learner.)"""
     from automata import SearchConfig, isomorphic, learn_pdfa
 
     res, spec, e = trained["edsm-search-sinks-lr"]
@@ -109,6 +111,46 @@ def test_the_likelihood_ratio_search_is_the_librarys_and_plans_past_the_unseen_w
     assert res.info["rejected_traces_learned_from"] == 50
 
 
+@pytest.mark.parametrize("stutter", [0.0, 0.5])
+def test_the_search_settings_reach_the_learner(tmp_path, monkeypatch, oracle_demos, oracle_failures, stutter):
+    """lfd.train with search_sinks and search_lr gives learn_pdfa edsm-search's
+    SearchConfig(sinks=True, lr=True) and no eps, on the plain path and through learn_stuttered;
+    without them, edsm-search's default SearchConfig and the eps (recorded arguments: on these
+    demonstrations every variant learns the same spec, so the spec alone could not tell)."""
+    from automata import SearchConfig
+    from lfd.learners import synthesis
+
+    calls = []
+    real = synthesis.learn_pdfa
+
+    def recording(*args, **kw):
+        calls.append(kw)
+        return real(*args, **kw)
+
+    monkeypatch.setattr(synthesis, "learn_pdfa", recording)
+    demos = oracle_demos.concat(oracle_failures)
+    for i, (extra, search, eps) in enumerate(
+        (
+            ({"search_sinks": True, "search_lr": True}, SearchConfig(sinks=True, lr=True), None),
+            ({}, SearchConfig(), EPS),
+        )
+    ):
+        lfd.train(
+            "synthesis-reach-edsm",
+            demos,
+            seed=0,
+            out=tmp_path / str(i),
+            eval_episodes=2,
+            algo="edsm-search",
+            stutter=stutter,
+            **extra,
+        )
+        assert (
+            calls[-1]["search"] == search and calls[-1]["eps"] == eps and calls[-1]["algo"] == "edsm-search"
+        )
+    assert len(calls) == 2
+
+
 def test_the_search_settings_are_edsm_searchs_and_lr_takes_no_eps():
     from automata import SearchConfig
     from lfd.learners.synthesis import SynthesisConfig
@@ -120,8 +162,22 @@ def test_the_search_settings_are_edsm_searchs_and_lr_takes_no_eps():
     for name in ("search_sinks", "search_lr"):
         with pytest.raises(ValueError, match=f"{name} is an option of algo edsm-search, not edsm-hoeffding"):
             SynthesisConfig(algo="edsm-hoeffding", learn_from="both", **{name: True})
-    with pytest.raises(ValueError, match="which search_lr replaces"):
-        SynthesisConfig(algo="edsm-search", learn_from="both", search_lr=True, eps=0.1)
+    for eps in (0.1, "auto"):
+        with pytest.raises(ValueError, match="which search_lr replaces"):
+            SynthesisConfig(algo="edsm-search", learn_from="both", search_lr=True, eps=eps)
+
+
+def test_the_search_settings_at_their_defaults_keep_earlier_cache_keys():
+    """search_sinks and search_lr came after comparisons had cached their runs: at their defaults
+    they are left out of describe (the cache folders' hash and the run stamp), set they are in."""
+    from lfd.learners.synthesis import LATE_SETTINGS
+
+    learner = lfd.learners.get("synthesis-reach-edsm").learner()
+    entry = lfd.learners.get("synthesis-reach-edsm")
+    d = learner.describe(entry.config())
+    assert not set(LATE_SETTINGS) & set(d) and "algo" in d and "stutter" in d
+    d = learner.describe(entry.config(algo="edsm-search", search_lr=True))
+    assert d["search_lr"] is True and "search_sinks" not in d
 
 
 def test_lava_is_unsafe_for_the_combined_spec_and_unseen_for_the_smoothed_one(trained):

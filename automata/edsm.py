@@ -113,6 +113,12 @@ def lr_thresholds(alpha: float, n_symbols: int) -> np.ndarray:
     return np.array([math.inf] + [float(chi2.isf(alpha, d)) for d in range(1, n_symbols + 1)])
 
 
+def check_level(eps) -> None:
+    """``ValueError`` unless ``eps`` is None or a Hoeffding-test level, a number in ``(0, 2]``."""
+    if eps is not None and (isinstance(eps, bool) or not isinstance(eps, (int, float)) or not 0 < eps <= 2):
+        raise ValueError(f"eps must be a number in (0, 2], got {eps!r}")
+
+
 def edsm_dfa(fpta: FPTA, eps: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The blue-fringe EDSM DFA of a labelled prefix tree (module docstring).
 
@@ -163,8 +169,7 @@ def edsm_run(
 
     K = max(len(fpta.alphabet), 1)
     neg = fpta.rejected if fpta.rejected is not None else np.zeros(fpta.n_nodes, dtype=np.int64)
-    if eps is not None and (isinstance(eps, bool) or not isinstance(eps, (int, float)) or not 0 < eps <= 2):
-        raise ValueError(f"eps must be a number in (0, 2], got {eps!r}")
+    check_level(eps)
     log_term = -1.0 if eps is None else math.sqrt(0.5 * math.log(2 / eps))  # eps 2: 0, frequencies equal
     if not isinstance(sinks, (bool, np.bool_)):
         raise ValueError(f"sinks must be True or False, got {sinks!r}")

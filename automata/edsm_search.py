@@ -62,7 +62,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from automata.edsm import LR_ALPHA, edsm_run, pdfa_on_dfa, run_tree
+from automata.edsm import LR_ALPHA, check_level, edsm_run, pdfa_on_dfa, run_tree
 from automata.fpta import FPTA
 from automata.pdfa import PDFA
 from automata.recording import Recorder
@@ -167,10 +167,7 @@ def _search(fpta: FPTA, eps: float | None, config: SearchConfig | None) -> Searc
     sinks = bool(cfg.sinks)
     lr = LR_ALPHA if cfg.lr else None
     if lr is not None:
-        if eps is not None and (
-            isinstance(eps, bool) or not isinstance(eps, (int, float)) or not 0 < eps <= 2
-        ):
-            raise ValueError(f"eps must be a number in (0, 2], got {eps!r}")
+        check_level(eps)  # not used, but never a wrong one
         eps = None  # edsm-lr's test replaces the Hoeffding test
     _, delta, _, merges = edsm_run(fpta, eps, sinks=sinks, lr=lr)
     best, current, runs = delta, (), 1

@@ -113,6 +113,21 @@ def lr_thresholds(alpha: float, n_symbols: int) -> np.ndarray:
     return np.array([math.inf] + [float(chi2.isf(alpha, d)) for d in range(1, n_symbols + 1)])
 
 
+def kernel_tree(fpta: FPTA) -> tuple:
+    """The prefix tree as the EDSM kernels take it: ``(first_child, n_children, sym, stops, neg,
+    K, count)``, ``neg`` all 0 for a tree without rejected traces and ``K`` at least 1."""
+    neg = fpta.rejected if fpta.rejected is not None else np.zeros(fpta.n_nodes, dtype=np.int64)
+    return (
+        fpta.first_child,
+        fpta.n_children,
+        fpta.sym,
+        fpta.stops,
+        neg,
+        max(len(fpta.alphabet), 1),
+        fpta.count,
+    )
+
+
 def check_level(eps) -> None:
     """``ValueError`` unless ``eps`` is None or a Hoeffding-test level, a number in ``(0, 2]``."""
     if eps is not None and (isinstance(eps, bool) or not isinstance(eps, (int, float)) or not 0 < eps <= 2):
@@ -167,8 +182,8 @@ def edsm_run(
     """
     from automata import kernels
 
-    K = max(len(fpta.alphabet), 1)
-    neg = fpta.rejected if fpta.rejected is not None else np.zeros(fpta.n_nodes, dtype=np.int64)
+    tree = kernel_tree(fpta)
+    K = tree[5]
     check_level(eps)
     log_term = -1.0 if eps is None else math.sqrt(0.5 * math.log(2 / eps))  # eps 2: 0, frequencies equal
     if not isinstance(sinks, (bool, np.bool_)):
@@ -179,19 +194,7 @@ def edsm_run(
     ch = np.asarray(choices, dtype=np.int64).reshape(-1)
     if (ch < 0).any():
         raise ValueError(f"choices are ranks, >= 0; got {ch.min()}")
-    red, delta, valid, n_merges = kernels.edsm(
-        fpta.first_child,
-        fpta.n_children,
-        fpta.sym,
-        fpta.stops,
-        neg,
-        K,
-        fpta.count,
-        log_term,
-        ch,
-        bool(sinks),
-        chi,
-    )
+    red, delta, valid, n_merges = kernels.edsm(*tree, log_term, ch, bool(sinks), chi)
     return red, delta, bool(valid), int(n_merges)
 
 

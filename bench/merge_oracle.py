@@ -190,23 +190,10 @@ def oracle_run(fpta, T: np.ndarray, eps: float = 0.05, sinks: bool = False):
     each decision's merge, whether it was right, and whether EDSM's own merge there was a wrong one
     of a blue state whose target class had no red state yet (which should have turned red). Checked: the ranks, replayed as
     :func:`automata.edsm.edsm_run`'s choices, give the same DFA."""
-    from automata.edsm import edsm_run
+    from automata.edsm import edsm_run, kernel_tree
 
-    K = max(len(fpta.alphabet), 1)
-    neg = fpta.rejected if fpta.rejected is not None else np.zeros(fpta.n_nodes, dtype=np.int64)
     log_term = math.sqrt(0.5 * math.log(2 / eps))
-    _, delta, ranks, right, lone = _oracle(
-        fpta.first_child,
-        fpta.n_children,
-        fpta.sym,
-        fpta.stops,
-        neg,
-        K,
-        fpta.count,
-        log_term,
-        sinks,
-        np.asarray(T, dtype=np.int64),
-    )
+    _, delta, ranks, right, lone = _oracle(*kernel_tree(fpta), log_term, sinks, np.asarray(T, dtype=np.int64))
     _, again, valid, n = edsm_run(fpta, eps, ranks, sinks)
     if not (valid and n == len(ranks) and np.array_equal(again, delta)):
         raise RuntimeError("the oracle's ranks replayed as choices give another DFA (a bug)")
